@@ -1,0 +1,138 @@
+"""The camera model: K, R, t, C, P in the conventions of docs/conventions.md (numpy only).
+
+- Camera frame: x right, y down, z forward (OpenCV / photogrammetric).
+- Pixels: (0, 0) is the centre of the top-left pixel; u right, v down.
+- ``x ~ P X`` with ``P = K R [I | -C]``; ``R`` rotates world into camera; ``t = -R C``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import CameraConfig, Intrinsics
+
+
+def _benchmark_full() -> Intrinsics:
+    """The ISPRS benchmark camera at its original resolution (Canon EOS-1D Mark II).
+
+    The slides give 3504×2336 px on a 28.7×19.1 mm sensor with a 50 mm lens, "scaled and
+    cropped to 1360×904" with principal distance 2909.1 px and principal point
+    (748.4, 408.7). The 50 mm lens at 28.7/3504 mm per pixel gives f = 6104.5 px, so the
+    delivered images are the originals scaled by s = 2909.1/6104.5 and cropped. The crop
+    offset is not published: we assume a centred crop and map the principal point back.
+    """
+    pitch_mm = 28.7 / 3504
+    f_full = 50.0 / pitch_mm
+    s = 2909.1 / f_full
+    crop_x = (3504 - 1360 / s) / 2  # left edge of the crop in full-resolution pixels
+    crop_y = (2336 - 904 / s) / 2
+    cx = crop_x + (748.4 + 0.5) / s - 0.5  # OpenCV centres: edges sit at -0.5
+    cy = crop_y + (408.7 + 0.5) / s - 0.5
+    return Intrinsics(width=3504, height=2336, fx=f_full, fy=f_full, cx=cx, cy=cy, skew=0.0)
+
+
+# Named intrinsics a scene can ask for with `intrinsics: {preset: NAME}`.
+CAMERA_PRESETS: dict[str, Intrinsics] = {
+    # The ISPRS WG III/2 benchmark's delivered images (slides: K with 2909.1 px, (748.4, 408.7)).
+    "isprs_benchmark": Intrinsics(width=1360, height=904, fx=2909.1, fy=2909.1, cx=748.4, cy=408.7, skew=0.0),
+    # Its full-resolution original, K scaled to match (see _benchmark_full).
+    "isprs_benchmark_full": _benchmark_full(),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class PinholeCamera:
+    """A calibrated pinhole camera.
+
+    Attributes
+    ----------
+    id : str
+    width, height : int
+        Image size in pixels.
+    K : (3, 3) float64
+        Intrinsics in OpenCV pixels.
+    R : (3, 3) float64
+        World→camera rotation.
+    C : (3,) float64
+        Camera centre, world frame, metres.
+    """
+
+    id: str
+    width: int
+    height: int
+    K: np.ndarray
+    R: np.ndarray
+    C: np.ndarray
+
+    @classmethod
+    def from_config(cls, cfg: CameraConfig) -> PinholeCamera:
+        intr = cfg.intrinsics.explicit()
+        R, C = cfg.pose.world_to_camera()
+        return cls(cfg.id, intr.width, intr.height, intr.matrix, R, C)
+
+    @property
+    def t(self) -> np.ndarray:
+        """(3,) float64: X_cam = R·X_world + t."""
+        return -self.R @ self.C
+
+    @property
+    def P(self) -> np.ndarray:
+        """(3, 4) float64 projection matrix K·R·[I | −C]."""
+        return self.K @ np.hstack([self.R, self.t[:, None]])
+
+    @property
+    def fx_equals_fy(self) -> bool:
+        return bool(self.K[0, 0] == self.K[1, 1] and self.K[0, 1] == 0.0)
+
+    def world_to_camera(self, X_world: np.ndarray) -> np.ndarray:
+        """(N, 3) world points → (N, 3) camera-frame points, metres."""
+        return (np.asarray(X_world, dtype=float) - self.C) @ self.R.T
+
+    def project(self, X_world: np.ndarray) -> np.ndarray:
+        """(N, 3) world points → (N, 2) OpenCV pixel coordinates (u, v)."""
+        X = np.asarray(X_world, dtype=float).reshape(-1, 3)
+        x = np.hstack([X, np.ones((len(X), 1))]) @ self.P.T
+        return x[:, :2] / x[:, 2:3]
+
+    def pixel_rays_camera(self) -> np.ndarray:
+        """(H, W, 3) float64: K⁻¹·(u, v, 1) at every pixel centre — camera frame, z = 1."""
+        v, u = np.mgrid[0 : self.height, 0 : self.width].astype(np.float64)
+        uv1 = np.stack([u, v, np.ones_like(u)], axis=-1)
+        return uv1 @ np.linalg.inv(self.K).T
+
+    def scaled(self, factor: float) -> PinholeCamera:
+        """The same camera with the image resampled by ``factor`` (pixel edges kept aligned)."""
+        width = max(1, round(self.width * factor))
+        height = max(1, round(self.height * factor))
+        sx, sy = width / self.width, height / self.height
+        S = np.array([[sx, 0, 0.5 * sx - 0.5], [0, sy, 0.5 * sy - 0.5], [0, 0, 1]])
+        return PinholeCamera(self.id, width, height, S @ self.K, self.R, self.C)
+
+    def to_json(self) -> dict:
+        """The camera file's content (cameras/<id>.json)."""
+        return {
+            "id": self.id,
+            "model": "pinhole",
+            "width": self.width,
+            "height": self.height,
+            "K": self.K.tolist(),
+            "R": self.R.tolist(),
+            "t": self.t.tolist(),
+            "C": self.C.tolist(),
+            "P": self.P.tolist(),
+            "distortion": {"model": "none", "coefficients": []},
+            "conventions": {
+                "camera_frame": "x right, y down, z forward (OpenCV)",
+                "pixel_origin": "(0, 0) is the centre of the top-left pixel",
+                "projection": "x ~ K R [I | -C] X = K (R X + t)",
+                "R": "world to camera",
+                "units": "metres, pixels",
+            },
+        }
+
+    @classmethod
+    def from_json(cls, data: dict) -> PinholeCamera:
+        return cls(data["id"], int(data["width"]), int(data["height"]), np.array(data["K"], dtype=float),
+                   np.array(data["R"], dtype=float), np.array(data["C"], dtype=float))

@@ -1,0 +1,654 @@
+"""Scene description, schema version 1: load YAML, fill defaults, validate → typed Scene model.
+
+The model is a tree of frozen dataclasses; it knows nothing of the renderer. Every field has
+a docstring-like comment; the reference with examples is ``docs/scene-schema.md``.
+
+Units: metres, degrees for rotations, pixels for intrinsics. Frames: world right-handed, z up;
+camera x right, y down, z forward (OpenCV).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+
+from .errors import UserError, did_you_mean
+from .schema import parse_dataclass, to_plain
+
+SCHEMA_VERSION = 1
+
+Vec3 = tuple[float, float, float]
+Vec2 = tuple[float, float]
+Mat3 = tuple[Vec3, Vec3, Vec3]
+Mat4 = tuple[
+    tuple[float, float, float, float],
+    tuple[float, float, float, float],
+    tuple[float, float, float, float],
+    tuple[float, float, float, float],
+]
+Color = float | Vec3
+
+_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+
+
+def _check_id(fail, value: str) -> None:
+    # Ids become file names (cameras/<id>.json): keep them to a safe alphabet.
+    if not _ID.match(value) or value in (".", ".."):
+        fail("id", f"expected letters, digits, '_', '-', '.' (max 64, not starting with a symbol), got {value!r}")
+
+
+def _positive(fail, key: str, value: float | int | None) -> None:
+    if value is not None and not value > 0:
+        fail(key, f"must be > 0, got {value}")
+
+
+def _unit_colour(fail, key: str, value: Color) -> None:
+    values = value if isinstance(value, tuple) else (value,)
+    if any(v < 0 or v > 1 for v in values):
+        fail(key, f"must be within [0, 1], got {value}")
+
+
+def _nonnegative_colour(fail, key: str, value: Color) -> None:
+    values = value if isinstance(value, tuple) else (value,)
+    if any(v < 0 for v in values):
+        fail(key, f"must be >= 0, got {value}")
+
+
+def _nonzero(fail, key: str, vector: tuple[float, ...]) -> None:
+    if math.sqrt(sum(v * v for v in vector)) < 1e-12:
+        fail(key, f"must be a non-zero vector, got {list(vector)}")
+
+
+# --------------------------------------------------------------------------------------------
+# Materials
+
+
+@dataclass(frozen=True)
+class Material:
+    """A matte (Lambertian) material. ``plaster`` is white plaster, albedo 0.8 unless set."""
+
+    type: Literal["plaster", "diffuse"] = "plaster"
+    # Diffuse reflectance: one number (grey) or [r, g, b], each within [0, 1].
+    albedo: Color | None = None
+
+    @classmethod
+    def _coerce(cls, value: Any) -> Any:
+        # `material: plaster` is shorthand for `material: {type: plaster}`.
+        if isinstance(value, str):
+            if value not in ("plaster", "diffuse"):
+                raise UserError(
+                    f"expected 'plaster' or a mapping {{type: diffuse, albedo: ...}}, got {value!r}"
+                    + did_you_mean(value, ["plaster", "diffuse"])
+                )
+            return {"type": value}
+        return value
+
+    def _check(self, fail) -> None:
+        if self.type == "diffuse" and self.albedo is None:
+            fail("albedo", "a diffuse material needs an albedo (a number or [r, g, b] in [0, 1])")
+        if self.albedo is not None:
+            _unit_colour(fail, "albedo", self.albedo)
+
+    @property
+    def rgb(self) -> Vec3:
+        """Diffuse reflectance as (r, g, b)."""
+        a = 0.8 if self.albedo is None else self.albedo
+        return a if isinstance(a, tuple) else (a, a, a)
+
+    @property
+    def is_grey(self) -> bool:
+        r, g, b = self.rgb
+        return r == g == b
+
+
+PLASTER = Material()
+
+
+# --------------------------------------------------------------------------------------------
+# Objects
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Object:
+    # Unique object id (letters, digits, '_', '-', '.').
+    id: str
+    material: Material = PLASTER
+
+    def _check(self, fail) -> None:
+        _check_id(fail, self.id)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sphere(_Object):
+    """An exact (analytic) sphere."""
+
+    shape: Literal["sphere"]
+    center: Vec3
+    radius: float
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _positive(fail, "radius", self.radius)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Plane(_Object):
+    """A rectangle of ``size`` (along its local x, y) centred at ``center``, facing ``normal``.
+
+    Its local x axis is world x projected into the plane (world y if the normal is along x),
+    turned by ``rotation`` degrees about the normal.
+    """
+
+    shape: Literal["plane"]
+    center: Vec3
+    normal: Vec3 = (0.0, 0.0, 1.0)
+    size: Vec2 = (1.0, 1.0)
+    rotation: float = 0.0
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _nonzero(fail, "normal", self.normal)
+        if any(not s > 0 for s in self.size):
+            fail("size", f"both sides must be > 0, got {list(self.size)}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Placed(_Object):
+    # Euler angles in degrees, extrinsic x then y then z: R = Rz·Ry·Rx.
+    rotation: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Box(_Placed):
+    """An axis-aligned box of ``size`` centred at ``center`` (then rotated)."""
+
+    shape: Literal["box"]
+    center: Vec3
+    size: Vec3
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        if any(not s > 0 for s in self.size):
+            fail("size", f"all sides must be > 0, got {list(self.size)}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cylinder(_Placed):
+    """A capped cylinder, axis along local z, ``center`` at the middle of the axis."""
+
+    shape: Literal["cylinder"]
+    center: Vec3
+    radius: float
+    height: float
+    sections: int = 128
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _positive(fail, "radius", self.radius)
+        _positive(fail, "height", self.height)
+        if self.sections < 3:
+            fail("sections", f"must be >= 3, got {self.sections}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cone(_Placed):
+    """A cone with its base disc at ``center`` and its apex ``height`` above along local z."""
+
+    shape: Literal["cone"]
+    center: Vec3
+    radius: float
+    height: float
+    sections: int = 128
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _positive(fail, "radius", self.radius)
+        _positive(fail, "height", self.height)
+        if self.sections < 3:
+            fail("sections", f"must be >= 3, got {self.sections}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Torus(_Placed):
+    """A torus centred at ``center`` lying in the local xy-plane."""
+
+    shape: Literal["torus"]
+    center: Vec3
+    major_radius: float
+    minor_radius: float
+    sections: int = 128
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _positive(fail, "major_radius", self.major_radius)
+        _positive(fail, "minor_radius", self.minor_radius)
+        if not self.minor_radius < self.major_radius:
+            fail("minor_radius", f"must be < major_radius ({self.major_radius}), got {self.minor_radius}")
+        if self.sections < 3:
+            fail("sections", f"must be >= 3, got {self.sections}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MeshFile(_Placed):
+    """A mesh file (OBJ, PLY, STL) placed by ``position``, ``rotation``, ``scale``.
+
+    ``file`` is relative to the scene file. The triangles are the ground truth.
+    """
+
+    shape: Literal["mesh"]
+    file: str
+    position: Vec3 = (0.0, 0.0, 0.0)
+    scale: float | Vec3 = 1.0
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        scales = self.scale if isinstance(self.scale, tuple) else (self.scale,)
+        if any(s == 0 for s in scales):
+            fail("scale", f"must be non-zero, got {self.scale}")
+        if Path(self.file).suffix.lower() not in (".obj", ".ply", ".stl"):
+            fail("file", f"expected an .obj, .ply or .stl file, got {self.file!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Article(_Placed):
+    # The footprint centre of the block's bottom face, in world coordinates.
+    position: Vec3 = (0.0, 0.0, 0.0)
+    # Block length (along local x) and width (along local y), metres.
+    length: float = 0.114
+    width: float = 0.038
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _positive(fail, "length", self.length)
+        _positive(fail, "width", self.width)
+
+
+@dataclass(frozen=True, kw_only=True)
+class GentleSine(_Article):
+    """Test article (a) of the texture-photogrammetry accuracy study: a gentle sine block."""
+
+    shape: Literal["gentle_sine"]
+    base_height: float = 0.030
+    # Peak-to-peak amplitude of the top surface, metres.
+    amplitude: float = 0.010
+    # Number of sine periods along the length.
+    periods: float = 1.0
+    samples: int = 256
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _positive(fail, "base_height", self.base_height)
+        _positive(fail, "amplitude", self.amplitude)
+        _positive(fail, "periods", self.periods)
+        if self.samples < 8:
+            fail("samples", f"must be >= 8, got {self.samples}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProtrudingSine(_Article):
+    """Test article (c): a protruding sine, peak-to-peak amplitude half the period by default."""
+
+    shape: Literal["protruding_sine"]
+    base_height: float = 0.025
+    period: float = 0.050
+    # Peak-to-peak amplitude; default period / 2 as in the study.
+    amplitude: float | None = None
+    samples: int = 512
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _positive(fail, "base_height", self.base_height)
+        _positive(fail, "period", self.period)
+        _positive(fail, "amplitude", self.amplitude)
+        if self.samples < 8:
+            fail("samples", f"must be >= 8, got {self.samples}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class AngularPlanes(_Article):
+    """Test article (b): a block of angular planes with one significant peak."""
+
+    shape: Literal["angular_planes"]
+    # Knots of the piecewise-planar top: (fraction of the length 0..1, height in metres).
+    profile: tuple[Vec2, ...] = ((0.0, 0.030), (0.25, 0.038), (0.45, 0.050), (0.6, 0.034), (0.8, 0.040), (1.0, 0.030))
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        xs = [p[0] for p in self.profile]
+        if len(xs) < 2 or xs[0] != 0.0 or xs[-1] != 1.0 or any(b <= a for a, b in zip(xs, xs[1:])):
+            fail("profile", f"fractions must increase strictly from 0 to 1, got {xs}")
+        if any(not p[1] > 0 for p in self.profile):
+            fail("profile", f"heights must be > 0, got {[p[1] for p in self.profile]}")
+
+
+Object = Sphere | Plane | Box | Cylinder | Cone | Torus | MeshFile | GentleSine | ProtrudingSine | AngularPlanes
+
+
+# --------------------------------------------------------------------------------------------
+# Lights
+
+
+@dataclass(frozen=True, kw_only=True)
+class PointLight:
+    """An isotropic point light; ``intensity`` in W/sr (one number or [r, g, b])."""
+
+    id: str
+    type: Literal["point"]
+    position: Vec3
+    intensity: Color
+
+    def _check(self, fail) -> None:
+        _check_id(fail, self.id)
+        _nonnegative_colour(fail, "intensity", self.intensity)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AmbientLight:
+    """Uniform light from every direction; ``radiance`` in W/(m²·sr). The background shows it."""
+
+    id: str
+    type: Literal["ambient"]
+    radiance: Color
+
+    def _check(self, fail) -> None:
+        _check_id(fail, self.id)
+        _nonnegative_colour(fail, "radiance", self.radiance)
+
+
+Light = PointLight | AmbientLight
+
+
+# --------------------------------------------------------------------------------------------
+# Cameras
+
+
+@dataclass(frozen=True, kw_only=True)
+class Intrinsics:
+    """Pinhole intrinsics in OpenCV pixels ((0, 0) = centre of the top-left pixel).
+
+    Give exactly one form: ``fx, fy, cx, cy`` (+ ``skew``) with ``width, height``; or a 3×3
+    ``K`` with ``width, height``; or a named ``preset`` (see ``plasterbench presets``).
+    After loading, every camera holds the explicit form.
+    """
+
+    preset: str | None = None
+    width: int | None = None
+    height: int | None = None
+    fx: float | None = None
+    fy: float | None = None
+    cx: float | None = None
+    cy: float | None = None
+    skew: float | None = None
+    K: Mat3 | None = None
+
+    def _check(self, fail) -> None:
+        from .camera import CAMERA_PRESETS
+
+        explicit = [k for k in ("fx", "fy", "cx", "cy") if getattr(self, k) is not None]
+        forms = sum([self.preset is not None, self.K is not None, bool(explicit)])
+        if forms != 1:
+            fail(None, "give exactly one of: preset; K (with width, height); fx, fy, cx, cy (with width, height)")
+        if self.preset is not None:
+            if self.preset not in CAMERA_PRESETS:
+                fail("preset", f"unknown camera preset {self.preset!r}{did_you_mean(self.preset, CAMERA_PRESETS)};"
+                     f" known: {', '.join(CAMERA_PRESETS)}")
+            extra = [k for k in ("width", "height", "skew") if getattr(self, k) is not None]
+            if extra:
+                fail(extra[0], "a preset fixes the whole K and size; leave this out or give explicit intrinsics")
+            return
+        for key in ("width", "height"):
+            value = getattr(self, key)
+            if value is None:
+                fail(None, f"missing required key '{key}' (an integer number of pixels)")
+            if not 1 <= value <= 65536:
+                fail(key, f"must be within 1..65536 pixels, got {value}")
+        if self.K is not None:
+            K = np.array(self.K, dtype=float)
+            if self.skew is not None:
+                fail("skew", "with K, give the skew as K[0][1]")
+            if not (K[2] == [0, 0, 1]).all() or K[1, 0] != 0:
+                fail("K", f"expected an upper-triangular K with last row [0, 0, 1], got {K.tolist()}")
+            if not (K[0, 0] > 0 and K[1, 1] > 0):
+                fail("K", f"focal lengths K[0][0], K[1][1] must be > 0, got {K[0, 0]}, {K[1, 1]}")
+            return
+        missing = [k for k in ("fx", "fy", "cx", "cy") if getattr(self, k) is None]
+        if missing:
+            fail(None, f"missing required key '{missing[0]}' (pixels)")
+        _positive(fail, "fx", self.fx)
+        _positive(fail, "fy", self.fy)
+
+    def explicit(self) -> Intrinsics:
+        """The same intrinsics in the explicit form (width, height, fx, fy, cx, cy, skew)."""
+        from .camera import CAMERA_PRESETS
+
+        if self.preset is not None:
+            return CAMERA_PRESETS[self.preset]
+        if self.K is not None:
+            K = self.K
+            return Intrinsics(width=self.width, height=self.height, fx=K[0][0], fy=K[1][1],
+                              cx=K[0][2], cy=K[1][2], skew=K[0][1])
+        return replace(self, skew=self.skew or 0.0)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """K : (3, 3) float64, OpenCV pixels."""
+        e = self.explicit()
+        return np.array([[e.fx, e.skew, e.cx], [0.0, e.fy, e.cy], [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True, kw_only=True)
+class Pose:
+    """Where a camera is and where it looks. Give exactly one form:
+
+    - ``position`` + ``look_at`` (+ ``up``, default world z);
+    - ``R`` (world→camera rotation) + ``t`` (so that X_cam = R·X_world + t);
+    - ``R`` + ``position`` (the centre C; t = −R·C);
+    - ``matrix``: the 4×4 world→camera transform [[R, t], [0, 0, 0, 1]].
+    """
+
+    position: Vec3 | None = None
+    look_at: Vec3 | None = None
+    up: Vec3 | None = None
+    R: Mat3 | None = None
+    t: Vec3 | None = None
+    matrix: Mat4 | None = None
+
+    def _check(self, fail) -> None:
+        if self.look_at is not None:
+            if self.position is None:
+                fail(None, "look_at needs a position")
+            if self.R is not None or self.t is not None or self.matrix is not None:
+                fail(None, "give either position + look_at (+ up), or R + t, or R + position, or matrix")
+            view = np.subtract(self.look_at, self.position)
+            if np.linalg.norm(view) < 1e-9:
+                fail("look_at", f"must differ from position, got {list(self.look_at)} for both")
+            up = np.array(self.up if self.up is not None else (0.0, 0.0, 1.0))
+            if np.linalg.norm(up) < 1e-12:
+                fail("up", f"must be a non-zero vector, got {up.tolist()}")
+            sin = np.linalg.norm(np.cross(view / np.linalg.norm(view), up / np.linalg.norm(up)))
+            if sin < 1e-6:
+                fail("up", f"must not be parallel to the viewing direction {np.round(view, 6).tolist()}")
+            return
+        if self.up is not None:
+            fail("up", "up is only used with look_at")
+        if self.matrix is not None:
+            if self.R is not None or self.t is not None or self.position is not None:
+                fail("matrix", "give either matrix alone, or R + t, or R + position, or position + look_at")
+            M = np.array(self.matrix)
+            if not np.allclose(M[3], [0, 0, 0, 1], atol=1e-12):
+                fail("matrix", f"last row must be [0, 0, 0, 1], got {M[3].tolist()}")
+            _check_rotation(fail, "matrix", M[:3, :3])
+            return
+        if self.R is None:
+            fail(None, "give position + look_at (+ up), or R + t, or R + position, or matrix")
+        if (self.t is None) == (self.position is None):
+            fail("R", "give R with exactly one of t or position")
+        _check_rotation(fail, "R", np.array(self.R))
+
+    def world_to_camera(self) -> tuple[np.ndarray, np.ndarray]:
+        """(R, C): R (3, 3) float64 world→camera rotation, C (3,) float64 camera centre, world."""
+        if self.look_at is not None:
+            C = np.array(self.position, dtype=float)
+            z = np.subtract(self.look_at, C)
+            z /= np.linalg.norm(z)
+            up = np.array(self.up if self.up is not None else (0.0, 0.0, 1.0), dtype=float)
+            x = np.cross(z, up)  # image right
+            x /= np.linalg.norm(x)
+            y = np.cross(z, x)  # image down
+            return np.stack([x, y, z]), C
+        if self.matrix is not None:
+            M = np.array(self.matrix, dtype=float)
+            R, t = M[:3, :3], M[:3, 3]
+            return R, -R.T @ t
+        R = np.array(self.R, dtype=float)
+        if self.t is not None:
+            return R, -R.T @ np.array(self.t, dtype=float)
+        return R, np.array(self.position, dtype=float)
+
+
+def _check_rotation(fail, key: str, R: np.ndarray) -> None:
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+        fail(key, f"the rotation must be orthonormal with determinant +1 (tolerance 1e-6), got {R.tolist()}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CameraConfig:
+    """A pinhole camera: id, intrinsics and pose."""
+
+    id: str
+    intrinsics: Intrinsics
+    pose: Pose
+
+    def _check(self, fail) -> None:
+        _check_id(fail, self.id)
+
+
+# --------------------------------------------------------------------------------------------
+# Render settings and the scene
+
+
+@dataclass(frozen=True, kw_only=True)
+class RenderSettings:
+    """Monte-Carlo quality. ``ldsampler`` is the default: at equal time it reaches lower noise
+    than ``independent`` (measured in bench/bench_render.py)."""
+
+    spp: int = 64
+    max_depth: int = 3
+    seed: int = 0
+    sampler: Literal["ldsampler", "independent", "stratified", "multijitter"] = "ldsampler"
+
+    def _check(self, fail) -> None:
+        if not 1 <= self.spp <= 1 << 16:
+            fail("spp", f"must be within 1..65536, got {self.spp}")
+        if self.sampler == "ldsampler" and self.spp & (self.spp - 1):
+            lower = 1 << (self.spp.bit_length() - 1)
+            fail("spp", f"ldsampler needs a power of two, got {self.spp} (use {lower} or {lower * 2},"
+                 " or sampler: independent)")
+        if self.sampler in ("stratified", "multijitter") and math.isqrt(self.spp) ** 2 != self.spp:
+            fail("spp", f"{self.sampler} needs a perfect square, got {self.spp}")
+        if not 1 <= self.max_depth <= 64:
+            fail("max_depth", f"must be within 1..64 (1 = emitters only, 2 = direct light), got {self.max_depth}")
+        if not 0 <= self.seed < 2**31:
+            fail("seed", f"must be within 0..2147483647, got {self.seed}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scene:
+    """A laboratory scene: objects, lights, cameras and render settings."""
+
+    name: str
+    schema: int = SCHEMA_VERSION
+    description: str = ""
+    objects: tuple[Object, ...]
+    lights: tuple[Light, ...] = ()
+    cameras: tuple[CameraConfig, ...]
+    render: RenderSettings = field(default_factory=RenderSettings)
+
+    def _check(self, fail) -> None:
+        if self.schema != SCHEMA_VERSION:
+            fail("schema", f"this generator reads schema {SCHEMA_VERSION}, got {self.schema}")
+        if not _ID.match(self.name):
+            fail("name", f"expected letters, digits, '_', '-', '.' (max 64), got {self.name!r}")
+        if not self.objects:
+            fail("objects", "a scene needs at least one object")
+        if not self.cameras:
+            fail("cameras", "a scene needs at least one camera")
+        for key in ("objects", "lights", "cameras"):
+            seen: dict[str, int] = {}
+            for i, item in enumerate(getattr(self, key)):
+                if item.id in seen:
+                    fail(f"{key}[{i}].id", f"duplicate id {item.id!r} (items {seen[item.id]} and {i})")
+                seen[item.id] = i
+
+
+# --------------------------------------------------------------------------------------------
+# Loading
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """A YAML loader that refuses duplicate keys (PyYAML silently keeps the last one)."""
+
+
+def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    mapping = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in mapping:
+            mark = key_node.start_mark
+            raise UserError(f"line {mark.line + 1}: duplicate key {key!r}")
+        mapping[key] = loader.construct_object(value_node, deep=deep)
+    return mapping
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Plain data of a YAML file; UserError naming the file and line on any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise UserError("file not found", file=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"cannot read the file: {exc}", file=str(path)) from None
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)
+    except UserError as exc:
+        raise UserError(exc.message, file=str(path)) from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise UserError(f"{where}YAML syntax error: {problem}", file=str(path)) from None
+
+
+def scene_from_data(data: Any, file: str | None = None) -> Scene:
+    """Validate plain data (a parsed YAML document) into a Scene with explicit intrinsics."""
+    try:
+        scene = parse_dataclass(Scene, data, "")
+    except UserError as exc:
+        raise UserError(exc.message, file=file, path=exc.path or None) from None
+    cameras = tuple(replace(c, intrinsics=c.intrinsics.explicit()) for c in scene.cameras)
+    return replace(scene, cameras=cameras)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Load and validate a scene file; raise UserError (file, key path, message) if it is wrong."""
+    return scene_from_data(read_yaml(path), file=str(path))
+
+
+def scene_to_data(scene: Scene) -> dict:
+    """The plain-data form of a scene (every default filled in), which loads back to itself."""
+    return to_plain(scene)
+
+
+def dump_scene_yaml(scene: Scene) -> str:
+    """The resolved scene as YAML text: every default filled in, intrinsics explicit."""
+    return yaml.safe_dump(scene_to_data(scene), sort_keys=False, default_flow_style=None, width=100)

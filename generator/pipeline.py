@@ -1,0 +1,250 @@
+"""The one orchestrator: load → expand → build → truth → render → write. The CLI only calls it.
+
+Every file is written atomically; the manifest is rewritten (atomically) after every job, with
+the jobs done so far and their input hashes, so an interrupted run resumes where it stopped:
+a job whose hash matches and whose files exist with their recorded sha256 is skipped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, backend, io
+from . import config as cfg
+from .acquisition import Shot, expand
+from .camera import PinholeCamera
+from .errors import UserError
+from .geometry import scene_geometry
+from .schema import parse_dataclass, to_plain
+
+log = logging.getLogger(__name__)
+
+DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "benchmark.yaml"
+MANIFEST = "manifest.json"
+
+# Ground-truth layers: name → (file name, writer). Adding a layer is one entry.
+TRUTH_LAYERS = {
+    "depth": ("depth.exr", lambda p, a: io.write_exr(p, {"Z": a})),
+    "range": ("range.exr", lambda p, a: io.write_exr(p, {"range": a})),
+    "normal_camera": ("normal_camera.exr", io.write_exr_xyz),
+    "normal_world": ("normal_world.exr", io.write_exr_xyz),
+    "position": ("position.exr", io.write_exr_xyz),
+    "mask": ("mask.png", io.write_png),
+    "objects": ("objects.png", io.write_png),
+}
+
+
+@dataclass(frozen=True)
+class Overrides:
+    """Command-line changes to a scene's render settings (None: keep the scene's)."""
+
+    spp: int | None = None
+    resolution_scale: float | None = None
+    seed: int | None = None
+
+
+def apply_overrides(scene: cfg.Scene, overrides: Overrides) -> cfg.Scene:
+    """A new scene with the overrides applied and validated like scene values."""
+    render = cfg.scene_to_data(scene)["render"]
+    for key in ("spp", "seed"):
+        value = getattr(overrides, key)
+        if value is not None:
+            render[key] = value
+    try:
+        settings = parse_dataclass(cfg.RenderSettings, render, "render")
+    except UserError as exc:
+        raise UserError(exc.message, path=f"--{exc.path.split('.')[-1]}") from None
+    scene = replace(scene, render=settings)
+    s = overrides.resolution_scale
+    if s is not None:
+        if not 0 < s <= 8:
+            raise UserError(f"must be within (0, 8], got {s}", path="--resolution-scale")
+        cameras = []
+        for c in scene.cameras:
+            cam = PinholeCamera.from_config(c).scaled(s)
+            K = cam.K
+            intr = cfg.Intrinsics(width=cam.width, height=cam.height, fx=float(K[0, 0]), fy=float(K[1, 1]),
+                                  cx=float(K[0, 2]), cy=float(K[1, 2]), skew=float(K[0, 1]))
+            cameras.append(replace(c, intrinsics=intr))
+        scene = replace(scene, cameras=tuple(cameras))
+    return scene
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+class _Dataset:
+    """The output folder while it is being written: files with hashes, jobs done, manifest."""
+
+    def __init__(self, root: Path, scene: cfg.Scene, scene_sha: str, variant: str, versions: dict, force: bool):
+        self.root = root
+        self.scene = scene
+        self.scene_sha = scene_sha
+        self.variant = variant
+        self.versions = versions
+        self.files: dict[str, str] = {}
+        self.jobs: dict[str, dict] = {}
+        self.shots: list[dict] = []
+        self.truth: dict[str, dict[str, str]] = {}
+        self.exposure: dict[str, float] = {}
+        previous = root / MANIFEST
+        if previous.exists():
+            try:
+                old = io.read_json(previous)
+            except (OSError, ValueError):
+                old = None
+            old_name = (old or {}).get("scene", {}).get("name")
+            if old is not None and old_name != scene.name and not force:
+                raise UserError(f"holds a dataset of scene {old_name!r}, not {scene.name!r}; "
+                                "choose another --out or pass --force to overwrite", path=str(root))
+            if old is not None and not force:
+                self.jobs = old.get("jobs", {})
+                self.files = old.get("files", {})
+                self.exposure = old.get("exposure", {})
+
+    def job_hash(self, job_id: str) -> str:
+        key = {"job": job_id, "scene": self.scene_sha, "variant": self.variant, "generator": __version__}
+        return _sha256(json.dumps(key, sort_keys=True).encode())
+
+    def done(self, job_id: str) -> bool:
+        """True if the job ran with the same inputs and its files are intact."""
+        job = self.jobs.get(job_id)
+        if not job or job.get("hash") != self.job_hash(job_id):
+            return False
+        for rel in job["files"]:
+            path = self.root / rel
+            if not path.exists() or self.files.get(rel) != io.sha256_file(path):
+                return False
+        return True
+
+    def record(self, job_id: str, rels: list[str], **extra) -> None:
+        for rel in rels:
+            self.files[rel] = io.sha256_file(self.root / rel)
+        self.jobs[job_id] = {"hash": self.job_hash(job_id), "files": sorted(rels), **extra}
+        self.write_manifest(complete=False)
+
+    def write_manifest(self, complete: bool) -> dict:
+        manifest = {
+            "schema": 1,
+            "complete": complete,
+            "generator": {"version": __version__, **self.versions, "variant": self.variant},
+            "scene": {"name": self.scene.name, "sha256": self.scene_sha, "file": "scene.resolved.yaml"},
+            "objects": [o.id for o in self.scene.objects],
+            "cameras": {c.id: {"file": f"cameras/{c.id}.json", "block": "cameras"} for c in self.scene.cameras},
+            "projectors": {},
+            "shots": self.shots,
+            "truth": self.truth,
+            "exposure": self.exposure,
+            "jobs": self.jobs,
+            "files": dict(sorted(self.files.items())),
+        }
+        io.write_json(self.root / MANIFEST, manifest)
+        return manifest
+
+
+def _write_static(ds: _Dataset, cameras: dict[str, PinholeCamera], resolved_yaml: str) -> None:
+    io.atomic_write_text(ds.root / "scene.resolved.yaml", resolved_yaml)
+    ds.files["scene.resolved.yaml"] = io.sha256_file(ds.root / "scene.resolved.yaml")
+    for cam in cameras.values():
+        rel = f"cameras/{cam.id}.json"
+        io.write_json(ds.root / rel, cam.to_json())
+        ds.files[rel] = io.sha256_file(ds.root / rel)
+
+
+def default_output(scene: cfg.Scene) -> Path:
+    return Path("renders") / scene.name
+
+
+def render_dataset(scene_file: str | Path | None = None, out: str | Path | None = None, variant: str = "auto",
+                   overrides: Overrides = Overrides(), force: bool = False) -> Path:
+    """Render ``scene_file`` (default: scenes/benchmark.yaml) into a dataset folder; return it."""
+    t_start = time.perf_counter()
+    scene_file = Path(scene_file) if scene_file else DEFAULT_SCENE
+    scene = apply_overrides(cfg.load_scene(scene_file), overrides)
+    geometry = scene_geometry(scene, scene_file)
+    cameras, shots = expand(scene)
+    root = Path(out) if out else default_output(scene)
+    resolved_yaml = cfg.dump_scene_yaml(scene)
+    scene_sha = _sha256(resolved_yaml.encode())
+
+    mi, dr, chosen = backend.mitsuba(variant)
+    ds = _Dataset(root, scene, scene_sha, chosen, backend.versions(), force)
+    root.mkdir(parents=True, exist_ok=True)
+    _write_static(ds, cameras, resolved_yaml)
+
+    from .mitsuba_scene import build_scene, load_sensor
+    from .render import render_image
+    from .sensor import deliver_png16
+    from .truth import cast_truth
+
+    mi_scene = build_scene(mi, dr, scene, geometry)
+    jobs = [("truth", cam_id) for cam_id in cameras] + [("shot", s) for s in shots]
+    n_done = 0
+    try:
+        for kind, item in jobs:
+            t0 = time.perf_counter()
+            if kind == "truth":
+                cam = cameras[item]
+                job_id = f"truth/{cam.id}"
+                layers = {name: f"truth/{cam.id}/{fname}" for name, (fname, _) in TRUTH_LAYERS.items()}
+                ds.truth[cam.id] = layers
+                if not ds.done(job_id):
+                    maps = cast_truth(mi, dr, mi_scene, cam, len(scene.objects))
+                    for name, (_, writer) in TRUTH_LAYERS.items():
+                        writer(root / layers[name], maps[name])
+                    ds.record(job_id, list(layers.values()))
+                    log.info("truth %s: %d×%d px in %.2f s", cam.id, cam.width, cam.height, time.perf_counter() - t0)
+            else:
+                shot: Shot = item
+                job_id = f"shot/{shot.id}"
+                images = {"exr": f"images/{shot.id}.exr", "png": f"images/{shot.id}.png"}
+                ds.shots.append({"id": shot.id, "camera": shot.camera, "block": shot.block,
+                                 "lights": list(shot.lights), "projector": None, "focus_distance": None,
+                                 "seed": shot.seed(scene.render.seed), "images": images})
+                if not ds.done(job_id):
+                    sensor = load_sensor(mi, dr, cameras[shot.camera], scene.render.spp, scene.render.sampler)
+                    rgb = render_image(mi, mi_scene, sensor, scene.render.spp, shot.seed(scene.render.seed))
+                    io.write_exr_rgb(root / images["exr"], rgb)
+                    png, scale = deliver_png16(rgb)
+                    io.write_png(root / images["png"], png)
+                    ds.exposure[shot.id] = scale
+                    ds.record(job_id, list(images.values()))
+                    log.info("shot %s: %d spp in %.2f s", shot.id, scene.render.spp, time.perf_counter() - t0)
+            n_done += 1
+    except KeyboardInterrupt:
+        ds.write_manifest(complete=False)
+        raise Interrupted(n_done, len(jobs), root) from None
+    ds.write_manifest(complete=True)
+    log.info("dataset %s: %d jobs in %.1f s (variant %s)", root, len(jobs), time.perf_counter() - t_start, chosen)
+    return root
+
+
+class Interrupted(Exception):
+    """Ctrl-C during a render: what was done is kept; a re-run resumes."""
+
+    def __init__(self, done: int, total: int, root: Path):
+        super().__init__(f"interrupted after {done} of {total} jobs; {root} keeps them — run again to resume")
+
+
+def validate(scene_file: str | Path) -> cfg.Scene:
+    """Load, validate and build the geometry of a scene (no rendering); return the model."""
+    scene = cfg.load_scene(scene_file)
+    scene_geometry(scene, scene_file)
+    return scene
+
+
+def summary(scene: cfg.Scene) -> str:
+    cams = ", ".join(f"{c.id} {c.intrinsics.width}×{c.intrinsics.height}" for c in scene.cameras)
+    return (f"{scene.name}: {len(scene.objects)} objects, {len(scene.lights)} lights, "
+            f"{len(scene.cameras)} cameras ({cams}); {scene.render.spp} spp, max_depth {scene.render.max_depth}")
+
+
+__all__ = ["render_dataset", "validate", "Overrides", "Interrupted", "TRUTH_LAYERS", "to_plain", "np"]
