@@ -55,5 +55,8 @@ SceneError = UserError
 
 def did_you_mean(word: str, choices: Iterable[str]) -> str:
     """Return ``" (did you mean 'x'?)"`` for the closest choice, or ``""`` when none is close."""
-    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
+    choices = [str(c) for c in choices]
+    close = difflib.get_close_matches(str(word), choices, n=1, cutoff=0.6)
+    if not close and len(str(word)) >= 3:  # a prefix of a longer name: 'isprs' → 'isprs_benchmark'
+        close = [c for c in choices if c.startswith(str(word))][:1]
     return f" (did you mean '{close[0]}'?)" if close else ""

@@ -180,7 +180,10 @@ def parse_dataclass(cls: type, value: Any, path: str = "") -> Any:
     """Build dataclass ``cls`` from a mapping; unknown keys and missing required keys are errors."""
     coerce = getattr(cls, "_coerce", None)
     if coerce is not None:
-        value = coerce(value)
+        try:
+            value = coerce(value)
+        except UserError as exc:
+            raise UserError(exc.message, path=path) from None
     if not isinstance(value, dict):
         raise UserError(f"expected a mapping, got {_describe(value)}", path=path)
     hints = _hints(cls)

@@ -1,0 +1,152 @@
+"""A rendered dataset: layout and keys of DESIGN.md, sha256 of every file, determinism, resume."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from generator import cli, dataset, io
+from generator.pipeline import Overrides, render_dataset
+
+from .conftest import SCENES
+
+
+@pytest.fixture(scope="module")
+def sphere_dataset(tmp_path_factory, mitsuba):
+    out = tmp_path_factory.mktemp("ds") / "sphere"
+    render_dataset(SCENES / "sphere_on_plane.yaml", out, overrides=Overrides(resolution_scale=0.5, spp=4))
+    return out
+
+
+def test_layout_and_manifest(sphere_dataset, mitsuba):
+    root = sphere_dataset
+    m = json.loads((root / "manifest.json").read_text())
+    assert m["schema"] == 1 and m["complete"] is True
+    assert m["generator"]["variant"] == mitsuba[2]
+    assert m["generator"]["mitsuba"] == "3.9.1" and m["generator"]["drjit"] == "1.5.0"
+    assert m["scene"] == {"name": "sphere-on-plane", "sha256": io.sha256_file(root / "scene.resolved.yaml"),
+                          "file": "scene.resolved.yaml"}
+    assert m["cameras"] == {"cam0": {"file": "cameras/cam0.json", "block": "cameras"}}
+    (shot,) = m["shots"]
+    assert shot["id"] == "cam0" and shot["camera"] == "cam0" and shot["lights"] == ["key", "fill"]
+    assert shot["images"] == {"exr": "images/cam0.exr", "png": "images/cam0.png"}
+    assert shot["projector"] is None and shot["focus_distance"] is None
+    assert set(m["truth"]["cam0"]) == {"depth", "range", "normal_camera", "normal_world", "position", "mask",
+                                       "objects"}
+    on_disk = sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file() and p.name != "manifest.json")
+    assert sorted(m["files"]) == on_disk
+    for rel, digest in m["files"].items():
+        assert io.sha256_file(root / rel) == digest
+    assert not [p for p in root.rglob("*") if io.TMP_MARK in p.name]
+
+
+def test_file_formats(sphere_dataset):
+    root = sphere_dataset
+    cam = json.loads((root / "cameras/cam0.json").read_text())
+    assert {"K", "R", "t", "C", "P", "width", "height", "distortion"} <= set(cam)
+    assert (cam["width"], cam["height"]) == (160, 120)
+    # scaled by 0.5 with pixel edges aligned: c' = (c + 0.5)·0.5 − 0.5
+    assert np.allclose(np.array(cam["K"]), [[200, 0, 74.9], [0, 200, 55.1], [0, 0, 1]])
+    rgb = io.read_exr(root / "images/cam0.exr")
+    assert set(rgb) == {"R", "G", "B"} and rgb["R"].dtype == np.float32 and rgb["R"].shape == (120, 160)
+    assert set(io.read_exr(root / "truth/cam0/depth.exr")) == {"Z"}
+    assert set(io.read_exr(root / "truth/cam0/range.exr")) == {"range"}
+    for layer in ("normal_camera", "normal_world", "position"):
+        assert set(io.read_exr(root / f"truth/cam0/{layer}.exr")) == {"X", "Y", "Z"}
+    png = io.read_png(root / "images/cam0.png")
+    assert png.dtype == np.uint16 and png.shape == (120, 160, 3)
+    mask = io.read_png(root / "truth/cam0/mask.png")
+    assert mask.dtype == np.uint8 and set(np.unique(mask)) == {0, 255}
+    objects = io.read_png(root / "truth/cam0/objects.png")
+    assert set(np.unique(objects)) == {0, 1, 2}
+
+
+def test_png_exposure_and_srgb(sphere_dataset):
+    ds = dataset.load(sphere_dataset)
+    rgb = ds.image("cam0").astype(np.float64)
+    png = ds.image("cam0", "png").astype(np.float64) / 65535
+    scale = ds.manifest["exposure"]["cam0"]
+    # ≤ 0.1 % of pixels clip (the 99.9th percentile maps to full scale)
+    clipped = (rgb.max(axis=-1) * scale > 1).mean()
+    assert clipped <= 0.0011
+    # sRGB: linear 0.5 → 0.7354; check the pixels against the closed-form curve
+    lin = np.clip(rgb * scale, 0, 1)
+    srgb = np.where(lin <= 0.0031308, 12.92 * lin, 1.055 * lin ** (1 / 2.4) - 0.055)
+    assert np.abs(png - srgb).max() < 1.0 / 65535 + 1e-9
+
+
+def test_reader_gives_truth_and_cameras(sphere_dataset):
+    ds = dataset.load(sphere_dataset)
+    cam = ds.cameras["cam0"]
+    depth = ds.truth("cam0", "depth")
+    normals = ds.truth("cam0", "normal_camera")
+    assert depth.shape == (cam.height, cam.width) and normals.shape == (cam.height, cam.width, 3)
+    hit = np.isfinite(depth)
+    assert np.allclose(np.linalg.norm(normals[hit], axis=1), 1, atol=1e-5)
+    assert ds.verify() == []
+
+
+def test_info_command(sphere_dataset, capsys):
+    assert cli.main(["info", str(sphere_dataset)]) == 0
+    out = capsys.readouterr().out
+    assert "sphere-on-plane" in out and "all sha256 match" in out and "cam0: 160×120 px" in out
+
+
+def test_determinism_and_resume(sphere_dataset, tmp_path, caplog):
+    """Same scene and seed → bit-identical files; a re-run skips done jobs; a broken file is redone."""
+    again = tmp_path / "again"
+    render_dataset(SCENES / "sphere_on_plane.yaml", again, overrides=Overrides(resolution_scale=0.5, spp=4))
+    first = json.loads((sphere_dataset / "manifest.json").read_text())["files"]
+    second = json.loads((again / "manifest.json").read_text())["files"]
+    assert first == second  # every file, EXRs included, byte for byte
+
+    exr = again / "images/cam0.exr"
+    stamp = exr.stat().st_mtime_ns
+    caplog.set_level("INFO")
+    render_dataset(SCENES / "sphere_on_plane.yaml", again, overrides=Overrides(resolution_scale=0.5, spp=4))
+    assert exr.stat().st_mtime_ns == stamp and "shot cam0" not in caplog.text
+
+    (again / "truth/cam0/depth.exr").write_bytes(b"broken")
+    render_dataset(SCENES / "sphere_on_plane.yaml", again, overrides=Overrides(resolution_scale=0.5, spp=4))
+    assert json.loads((again / "manifest.json").read_text())["files"] == first
+    assert exr.stat().st_mtime_ns == stamp  # the shot was not redone, only the broken truth job
+
+
+def test_changed_settings_rerender(sphere_dataset, tmp_path):
+    out = tmp_path / "seeded"
+    render_dataset(SCENES / "sphere_on_plane.yaml", out, overrides=Overrides(resolution_scale=0.5, spp=4, seed=7))
+    files = json.loads((out / "manifest.json").read_text())["files"]
+    first = json.loads((sphere_dataset / "manifest.json").read_text())["files"]
+    assert files["images/cam0.exr"] != first["images/cam0.exr"]  # another seed, other noise
+    assert files["truth/cam0/depth.exr"] == first["truth/cam0/depth.exr"]  # truth does not depend on it
+
+
+def test_refuses_another_scenes_folder(sphere_dataset, write_scene, sphere_scene, capsys):
+    sphere_scene["name"] = "other"
+    path = write_scene(sphere_scene)
+    assert cli.main(["render", str(path), "--out", str(sphere_dataset), "--spp", "1", "--resolution-scale",
+                     "0.1", "--quiet"]) == 2
+    assert "holds a dataset of scene 'sphere-on-plane'" in capsys.readouterr().err
+
+
+def test_bad_overrides(capsys):
+    assert cli.main(["render", str(SCENES / "sphere_on_plane.yaml"), "--spp", "12"]) == 2
+    assert "--spp: ldsampler needs a power of two, got 12" in capsys.readouterr().err
+    assert cli.main(["render", str(SCENES / "sphere_on_plane.yaml"), "--resolution-scale", "-1"]) == 2
+    assert "--resolution-scale: must be within (0, 8], got -1.0" in capsys.readouterr().err
+    assert cli.main(["render", str(SCENES / "sphere_on_plane.yaml"), "--variant", "gpu"]) == 2
+    assert "--variant: unknown variant 'gpu'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in SCENES.glob("*.yaml")))
+def test_every_shipped_scene_renders(name, tmp_path):
+    root = render_dataset(SCENES / name, tmp_path / "out", overrides=Overrides(resolution_scale=0.1, spp=1))
+    ds = dataset.load(root)
+    assert ds.manifest["complete"] and ds.verify() == []
+    for shot in ds.shots:
+        img = ds.image(shot["id"])
+        assert np.isfinite(img).all() and img.mean() > 0
+    for cid in ds.cameras:
+        assert (ds.truth(cid, "mask") > 0).mean() > 0.5  # the objects fill the view

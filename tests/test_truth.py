@@ -1,0 +1,111 @@
+"""Ground truth against closed forms: sphere and plane depth/normals within 1e-5 relative."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from generator import config as cfg
+from generator.acquisition import expand
+from generator.geometry import scene_geometry
+from generator.mitsuba_scene import build_scene
+from generator.truth import cast_truth
+
+from .conftest import SCENES
+
+
+@pytest.fixture(scope="module")
+def sphere_truth(mitsuba):
+    mi, dr, _ = mitsuba
+    scene = cfg.load_scene(SCENES / "sphere_on_plane.yaml")
+    cameras, _ = expand(scene)
+    cam = cameras["cam0"].scaled(0.5)  # 160×120, principal point stays off-centre
+    mi_scene = build_scene(mi, dr, scene, scene_geometry(scene, SCENES / "sphere_on_plane.yaml"))
+    return cam, cast_truth(mi, dr, mi_scene, cam, len(scene.objects))
+
+
+def _rays(cam):
+    d = cam.pixel_rays_camera() @ cam.R  # world directions, not unit
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def test_layers_shapes_and_background(sphere_truth):
+    cam, t = sphere_truth
+    assert t["depth"].shape == (120, 160) and t["depth"].dtype == np.float32
+    assert t["normal_world"].shape == (120, 160, 3)
+    bg = t["objects"] == 0
+    assert bg.any() and (t["objects"] == 1).any() and (t["objects"] == 2).any()
+    assert np.all(np.isinf(t["depth"][bg])) and np.all(np.isinf(t["range"][bg]))
+    assert np.all(np.isnan(t["normal_camera"][bg])) and np.all(np.isnan(t["position"][bg]))
+    assert np.array_equal(t["mask"] == 255, ~bg) and set(np.unique(t["mask"])) == {0, 255}
+
+
+def test_plane_depth_and_normal_closed_form(sphere_truth):
+    cam, t = sphere_truth
+    d = _rays(cam)
+    on_plane = t["objects"] == 2
+    range_exact = -cam.C[2] / d[..., 2]  # ray meets z = 0
+    depth_exact = range_exact * (d @ cam.R[2])
+    rel = np.abs(t["depth"][on_plane] - depth_exact[on_plane]) / depth_exact[on_plane]
+    assert rel.max() < 1e-5, rel.max()
+    rel = np.abs(t["range"][on_plane] - range_exact[on_plane]) / range_exact[on_plane]
+    assert rel.max() < 1e-5
+    assert np.abs(t["normal_world"][on_plane] - [0, 0, 1]).max() < 1e-6
+    assert np.abs(t["normal_camera"][on_plane] - cam.R @ [0, 0, 1]).max() < 1e-6
+
+
+def test_sphere_depth_and_normal_closed_form(sphere_truth):
+    cam, t = sphere_truth
+    d = _rays(cam)
+    centre, radius = np.array([0.0, 0.0, 0.1]), 0.1
+    oc = cam.C - centre
+    b = d @ oc
+    disc = b**2 - (oc @ oc - radius**2)
+    hit = disc > 0
+    range_exact = np.where(hit, -b - np.sqrt(np.where(hit, disc, 0)), np.inf)
+    on_sphere = t["objects"] == 1
+    inner = on_sphere & (disc > 1e-4 * radius**2)  # away from the grazing silhouette
+    assert inner.sum() > 500
+    rel = np.abs(t["range"][inner] - range_exact[inner]) / range_exact[inner]
+    assert rel.max() < 1e-5, rel.max()
+    depth_exact = range_exact * (d @ cam.R[2])
+    rel = np.abs(t["depth"][inner] - depth_exact[inner]) / depth_exact[inner]
+    assert rel.max() < 1e-5, rel.max()
+    normal_exact = (cam.C + range_exact[..., None] * d - centre) / radius
+    assert np.abs(t["normal_world"][inner] - normal_exact[inner]).max() < 1e-5
+    # every hit pixel of the sphere is a pixel whose ray meets the analytic sphere
+    assert np.all(hit[on_sphere])
+
+
+def test_back_projected_depth_lands_on_the_surface(sphere_truth):
+    cam, t = sphere_truth
+    depth = np.where(t["mask"] > 0, t["depth"], 0).astype(np.float64)
+    X = cam.C + (cam.pixel_rays_camera() * depth[..., None]) @ cam.R
+    on_sphere, on_plane = t["objects"] == 1, t["objects"] == 2
+    dist = np.abs(np.linalg.norm(X[on_sphere] - [0, 0, 0.1], axis=1) - 0.1)
+    assert dist.max() < 1e-5 * t["range"][on_sphere].max()
+    assert np.abs(X[on_plane][:, 2]).max() < 1e-5 * t["range"][on_plane].max()
+    assert np.abs(X[on_plane] - t["position"][on_plane]).max() < 1e-5
+    # normals face the camera
+    view = X - cam.C
+    assert np.all(np.sum(t["normal_world"][t["mask"] > 0] * view[t["mask"] > 0], axis=1) < 0)
+
+
+def test_mesh_truth_box_top_face(mitsuba, sphere_scene, write_scene):
+    mi, dr, _ = mitsuba
+    sphere_scene["objects"] = [
+        {"id": "block", "shape": "box", "center": [0, 0, 0.05], "size": [0.4, 0.4, 0.1], "rotation": [0, 0, 30]},
+    ]
+    sphere_scene["cameras"][0]["pose"] = {"position": [0.05, -0.02, 1.2], "look_at": [0, 0, 0], "up": [0, 1, 0]}
+    path = write_scene(sphere_scene)
+    scene = cfg.load_scene(path)
+    cameras, _ = expand(scene)
+    cam = cameras["cam0"].scaled(0.25)
+    t = cast_truth(mi, dr, build_scene(mi, dr, scene, scene_geometry(scene, path)), cam, 1)
+    top = t["objects"] == 1
+    assert top.sum() > 1000
+    d = _rays(cam)
+    range_exact = (0.1 - cam.C[2]) / d[..., 2]
+    rel = np.abs(t["range"][top] - range_exact[top]) / range_exact[top]
+    assert rel.max() < 1e-5
+    assert np.abs(t["normal_world"][top] - [0, 0, 1]).max() < 1e-6
