@@ -1,17 +1,36 @@
-"""Acquisition: expand a scene's cameras (and later rigs, trajectories, sweeps) into shots.
+"""Acquisition: expand a scene's cameras and shot groups into shots (numpy only; no renderer).
 
-A Shot is one image: a camera × a lighting condition (× pattern × focus, in later issues).
-For now every camera gives one shot under all the scene's lights, with the camera's id as
-the shot id. Numpy only; no renderer.
+A Shot is one image: a camera × a lighting condition × a projector pattern frame.
+
+- No ``shots`` section: one shot per camera with every light and projector on, under the
+  projector's own pattern; shot id = camera id (a sequence pattern gives one shot per frame,
+  ``<camera>__<frame id>``).
+- A ``shots`` section: each group gives, for each of its cameras, one shot per frame of its
+  pattern (``<camera>__<frame id>``), or one shot ``<camera>__<group id>`` with the projector off.
 """
 
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 from . import config as cfg
 from .camera import PinholeCamera
+from .errors import UserError
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One frame of a projector pattern: its id (used in shot ids) and what tools need to know."""
+
+    id: str
+    name: str
+    index: int = 0
+    bit: int | None = None
+    axis: str | None = None
+    inverse: bool = False
+    monochrome: bool = True
 
 
 @dataclass(frozen=True)
@@ -22,15 +41,77 @@ class Shot:
     camera: str
     block: str
     lights: tuple[str, ...]
+    projector: str | None = None
+    pattern: str | None = None
+    frame: Frame | None = None
+    extra: dict = field(default_factory=dict, compare=False, hash=False)
 
     def seed(self, base_seed: int) -> int:
         """The sampler seed of this shot: decorrelated across shots, stable across runs."""
         return zlib.crc32(f"{base_seed}:{self.id}".encode()) & 0x7FFFFFFF
 
+    @property
+    def condition(self) -> tuple:
+        """What the Mitsuba scene depends on: the lights on and the projector on."""
+        return (self.lights, self.projector)
 
-def expand(scene: cfg.Scene) -> tuple[dict[str, PinholeCamera], list[Shot]]:
-    """Cameras by id and the shots of ``scene``, in a stable order."""
+    def manifest_entry(self) -> dict:
+        projector = None
+        if self.projector is not None and self.frame is not None:
+            f = self.frame
+            projector = {"id": self.projector, "pattern": f.name, "frame": f.id, "index": f.index, "bit": f.bit,
+                         "axis": f.axis, "inverse": f.inverse}
+        return {"id": self.id, "camera": self.camera, "block": self.block, "lights": list(self.lights),
+                "projector": projector, "focus_distance": None,
+                "images": {"exr": f"images/{self.id}.exr", "png": f"images/{self.id}.png"}}
+
+
+FramesOf = Callable[[str, str], Sequence[Frame]]  # (projector id, pattern) → frames
+
+
+def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
+           ) -> tuple[dict[str, PinholeCamera], dict[str, PinholeCamera], list[Shot]]:
+    """Cameras by id, projectors by id (calibrated like cameras) and the shots, in a stable order.
+
+    ``frames_of(projector_id, pattern)`` lists a pattern's frames; required when a projector is on.
+    """
     cameras = {c.id: PinholeCamera.from_config(c) for c in scene.cameras}
-    lights = tuple(light.id for light in scene.lights)
-    shots = [Shot(id=c.id, camera=c.id, block="cameras", lights=lights) for c in scene.cameras]
-    return cameras, shots
+    projectors = {p.id: PinholeCamera.from_config(p) for p in scene.projectors}
+    all_lights = tuple(light.id for light in scene.lights)
+    shots: list[Shot] = []
+
+    def frames(pid: str, pattern: str) -> Sequence[Frame]:
+        if frames_of is None:
+            raise UserError("projector patterns need a pattern loader")  # a caller bug, not user input
+        return frames_of(pid, pattern)
+
+    if scene.shots is None:
+        projector = scene.projectors[0] if scene.projectors else None
+        for c in scene.cameras:
+            if projector is None:
+                shots.append(Shot(id=c.id, camera=c.id, block="cameras", lights=all_lights))
+                continue
+            fs = frames(projector.id, projector.pattern)
+            for f in fs:
+                sid = c.id if len(fs) == 1 else f"{c.id}__{f.id}"
+                shots.append(Shot(id=sid, camera=c.id, block="cameras", lights=all_lights, projector=projector.id,
+                                  pattern=projector.pattern, frame=f))
+    else:
+        for group in scene.shots:
+            lights = all_lights if group.lights is None else tuple(group.lights)
+            for cid in group.cameras or tuple(cameras):
+                if group.projector is None:
+                    shots.append(Shot(id=f"{cid}__{group.id}", camera=cid, block=group.id, lights=lights))
+                    continue
+                projector = next(p for p in scene.projectors if p.id == group.projector)
+                pattern = group.pattern or projector.pattern
+                for f in frames(projector.id, pattern):
+                    shots.append(Shot(id=f"{cid}__{f.id}", camera=cid, block=group.id, lights=lights,
+                                      projector=projector.id, pattern=pattern, frame=f))
+    seen: dict[str, Shot] = {}
+    for s in shots:
+        if s.id in seen:
+            raise UserError(f"two shots get the id {s.id!r} (groups {seen[s.id].block!r} and {s.block!r}): "
+                            "give the groups different patterns or cameras", path="shots")
+        seen[s.id] = s
+    return cameras, projectors, shots

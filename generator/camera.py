@@ -117,11 +117,11 @@ class PinholeCamera:
             "model": "pinhole",
             "width": self.width,
             "height": self.height,
-            "K": self.K.tolist(),
-            "R": self.R.tolist(),
-            "t": self.t.tolist(),
-            "C": self.C.tolist(),
-            "P": self.P.tolist(),
+            "K": (self.K + 0.0).tolist(),  # + 0.0 turns -0.0 into 0.0
+            "R": (self.R + 0.0).tolist(),
+            "t": (self.t + 0.0).tolist(),
+            "C": (self.C + 0.0).tolist(),
+            "P": (self.P + 0.0).tolist(),
             "distortion": {"model": "none", "coefficients": []},
             "conventions": {
                 "camera_frame": "x right, y down, z forward (OpenCV)",

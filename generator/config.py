@@ -69,13 +69,16 @@ def _nonzero(fail, key: str, vector: tuple[float, ...]) -> None:
 # Materials
 
 
+PLASTER_ALBEDO = 0.8
+
+
 @dataclass(frozen=True)
 class Material:
     """A matte (Lambertian) material. ``plaster`` is white plaster, albedo 0.8 unless set."""
 
     type: Literal["plaster", "diffuse"] = "plaster"
     # Diffuse reflectance: one number (grey) or [r, g, b], each within [0, 1].
-    albedo: Color | None = None
+    albedo: Color | None = PLASTER_ALBEDO
 
     @classmethod
     def _coerce(cls, value: Any) -> Any:
@@ -86,19 +89,21 @@ class Material:
                     f"expected 'plaster' or a mapping {{type: diffuse, albedo: ...}}, got {value!r}"
                     + did_you_mean(value, ["plaster", "diffuse"])
                 )
-            return {"type": value}
+            value = {"type": value}
+        if isinstance(value, dict) and value.get("type") == "diffuse" and "albedo" not in value:
+            raise UserError("a diffuse material needs an albedo (a number or [r, g, b] in [0, 1])")
+        if isinstance(value, dict) and value.get("type", "plaster") == "plaster" and "albedo" not in value:
+            value = {**value, "albedo": PLASTER_ALBEDO}  # filled in, so the resolved scene shows it
         return value
 
     def _check(self, fail) -> None:
-        if self.type == "diffuse" and self.albedo is None:
-            fail("albedo", "a diffuse material needs an albedo (a number or [r, g, b] in [0, 1])")
         if self.albedo is not None:
             _unit_colour(fail, "albedo", self.albedo)
 
     @property
     def rgb(self) -> Vec3:
         """Diffuse reflectance as (r, g, b)."""
-        a = 0.8 if self.albedo is None else self.albedo
+        a = PLASTER_ALBEDO if self.albedo is None else self.albedo
         return a if isinstance(a, tuple) else (a, a, a)
 
     @property
@@ -300,6 +305,15 @@ class ProtrudingSine(_Article):
     # Peak-to-peak amplitude; default period / 2 as in the study.
     amplitude: float | None = None
     samples: int = 512
+
+    @classmethod
+    def _coerce(cls, value: Any) -> Any:
+        # Fill the default amplitude (half the period) in, so the resolved scene shows it.
+        if isinstance(value, dict) and value.get("amplitude") is None:
+            period = value.get("period", 0.050)
+            if isinstance(period, (int, float)) and not isinstance(period, bool):
+                value = {**value, "amplitude": period / 2}
+        return value
 
     def _check(self, fail) -> None:
         super()._check(fail)
@@ -529,6 +543,60 @@ class CameraConfig:
         _check_id(fail, self.id)
 
 
+@dataclass(frozen=True, kw_only=True)
+class ProjectorConfig:
+    """An LCD texture projector: intrinsics and pose like a camera, a pattern and a brightness.
+
+    ``brightness`` is Mitsuba's projector ``scale``: a white texel gives irradiance
+    π·brightness W/m² on a surface 1 m away, perpendicular to the projector's axis, falling
+    off as 1/z² along the axis (../shared/MITSUBA.md).
+    """
+
+    id: str
+    intrinsics: Intrinsics
+    pose: Pose
+    # A named pattern (patterns/NAME.yaml) or an image file (PNG/EXR) relative to the scene file.
+    pattern: str = "blank"
+    brightness: float = 1.0
+    # Fraction of each LCD pixel's area that emits (the dark raster between pixels); 1 = none.
+    fill_factor: float = 1.0
+    # Texel lookup: nearest is an LCD's square pixels; bilinear smooths them.
+    filter: Literal["nearest", "bilinear"] = "nearest"
+
+    def _check(self, fail) -> None:
+        _check_id(fail, self.id)
+        if not self.brightness >= 0:
+            fail("brightness", f"must be >= 0, got {self.brightness}")
+        if not 0 < self.fill_factor <= 1:
+            fail("fill_factor", f"must be within (0, 1], got {self.fill_factor}")
+        if not self.pattern:
+            fail("pattern", "expected a pattern name or an image path, got an empty string")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ShotConfig:
+    """A group of shots: every camera (or those listed) under one lighting condition.
+
+    With a projector whose pattern is a sequence (Gray code, phase shift), the group expands
+    to one shot per pattern frame; shot ids are ``<camera>__<frame id>``.
+    """
+
+    id: str
+    # Light ids that are on; omitted: every light of the scene; []: none.
+    lights: tuple[str, ...] | None = None
+    # The projector that is on (its id); omitted or null: projector off.
+    projector: str | None = None
+    # Overrides the projector's pattern for this group.
+    pattern: str | None = None
+    # Camera ids; omitted: every camera.
+    cameras: tuple[str, ...] | None = None
+
+    def _check(self, fail) -> None:
+        _check_id(fail, self.id)
+        if self.pattern is not None and self.projector is None:
+            fail("pattern", "a pattern needs a projector: add projector: <id>")
+
+
 # --------------------------------------------------------------------------------------------
 # Render settings and the scene
 
@@ -546,10 +614,12 @@ class RenderSettings:
     def _check(self, fail) -> None:
         if not 1 <= self.spp <= 1 << 16:
             fail("spp", f"must be within 1..65536, got {self.spp}")
-        if self.sampler == "ldsampler" and self.spp & (self.spp - 1):
-            lower = 1 << (self.spp.bit_length() - 1)
-            fail("spp", f"ldsampler needs a power of two, got {self.spp} (use {lower} or {lower * 2},"
-                 " or sampler: independent)")
+        # Mitsuba 3.9.1's ldsampler silently rounds up to a power of 4 (min 4): 8 renders 16.
+        if self.sampler == "ldsampler" and not (self.spp >= 4 and self.spp & (self.spp - 1) == 0
+                                                and (self.spp.bit_length() - 1) % 2 == 0):
+            lower = max(4, 4 ** ((self.spp.bit_length() - 1) // 2))
+            fail("spp", f"ldsampler needs a power of 4 (4, 16, 64, 256, ...), got {self.spp} (use {lower} or "
+                 f"{lower * 4}, or sampler: multijitter / independent, which take any count)")
         if self.sampler in ("stratified", "multijitter") and math.isqrt(self.spp) ** 2 != self.spp:
             fail("spp", f"{self.sampler} needs a perfect square, got {self.spp}")
         if not 1 <= self.max_depth <= 64:
@@ -567,7 +637,11 @@ class Scene:
     description: str = ""
     objects: tuple[Object, ...]
     lights: tuple[Light, ...] = ()
+    projectors: tuple[ProjectorConfig, ...] = ()
     cameras: tuple[CameraConfig, ...]
+    # Lighting conditions to render; omitted: one shot per camera with every light and
+    # projector on (shot id = camera id).
+    shots: tuple[ShotConfig, ...] | None = None
     render: RenderSettings = field(default_factory=RenderSettings)
 
     def _check(self, fail) -> None:
@@ -579,12 +653,26 @@ class Scene:
             fail("objects", "a scene needs at least one object")
         if not self.cameras:
             fail("cameras", "a scene needs at least one camera")
-        for key in ("objects", "lights", "cameras"):
+        for key in ("objects", "lights", "projectors", "cameras", "shots"):
             seen: dict[str, int] = {}
-            for i, item in enumerate(getattr(self, key)):
+            for i, item in enumerate(getattr(self, key) or ()):
                 if item.id in seen:
                     fail(f"{key}[{i}].id", f"duplicate id {item.id!r} (items {seen[item.id]} and {i})")
                 seen[item.id] = i
+        lights = {light.id for light in self.lights}
+        projectors = {p.id for p in self.projectors}
+        cameras = {c.id for c in self.cameras}
+        for i, shot in enumerate(self.shots or ()):
+            for j, lid in enumerate(shot.lights or ()):
+                if lid not in lights:
+                    fail(f"shots[{i}].lights[{j}]", f"no light {lid!r}{did_you_mean(lid, lights)}; lights: "
+                         f"{', '.join(sorted(lights)) or 'none'}")
+            if shot.projector is not None and shot.projector not in projectors:
+                fail(f"shots[{i}].projector", f"no projector {shot.projector!r}{did_you_mean(shot.projector, projectors)}"
+                     f"; projectors: {', '.join(sorted(projectors)) or 'none'}")
+            for j, cid in enumerate(shot.cameras or ()):
+                if cid not in cameras:
+                    fail(f"shots[{i}].cameras[{j}]", f"no camera {cid!r}{did_you_mean(cid, cameras)}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -636,7 +724,15 @@ def scene_from_data(data: Any, file: str | None = None) -> Scene:
     except UserError as exc:
         raise UserError(exc.message, file=file, path=exc.path or None) from None
     cameras = tuple(replace(c, intrinsics=c.intrinsics.explicit()) for c in scene.cameras)
-    return replace(scene, cameras=cameras)
+    projectors = tuple(replace(p, intrinsics=p.intrinsics.explicit()) for p in scene.projectors)
+    if file is not None:
+        # Mesh files resolve against the scene file; the resolved scene (written into the
+        # dataset folder) holds absolute paths so that it loads from anywhere.
+        base = Path(file).resolve().parent
+        objects = tuple(replace(o, file=str((base / o.file).resolve())) if isinstance(o, MeshFile) else o
+                        for o in scene.objects)
+        scene = replace(scene, objects=objects)
+    return replace(scene, cameras=cameras, projectors=projectors)
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -89,7 +89,7 @@ def sensor_dict(camera: PinholeCamera, spp: int, sampler: str, use_builtin: bool
             "fov_axis": "x",
             "principal_point_offset_x": 0.5 - (K[0, 2] + 0.5) / W,
             "principal_point_offset_y": 0.5 - (K[1, 2] + 0.5) / H,
-            "near_clip": 1e-3,
+            "near_clip": 1e-5,  # the truth rays and the Python sensor do not clip at all
             "far_clip": 1e4,
             "to_world": _transform(to_world),
             "film": film,
@@ -149,8 +149,46 @@ def _mesh_object(mi, dr, name: str, geom: MeshGeometry, bsdf) -> object:
     return m
 
 
-def build_scene(mi, dr, scene: cfg.Scene, geometry: list[Geometry], lights: list[str] | None = None):
-    """The Mitsuba scene of ``scene`` with the lights whose ids are in ``lights`` (all if None)."""
+def projector_key(projector_id: str) -> str:
+    return f"projector_{projector_id}"
+
+
+def projector_emitter(mi, proj: PinholeCamera, texture: np.ndarray, brightness: float, supersample: int,
+                      filter_type: str) -> dict:
+    """Mitsuba ``projector`` emitter showing ``texture`` (see generator.projector for the K recipe).
+
+    texture : (Ht, Wt, 3) float32, the bordered (and possibly supersampled) pattern.
+    """
+    from .projector import native_projection
+
+    fov, to_uv = native_projection(proj, supersample)
+    to_world = np.eye(4)
+    to_world[:3, :3] = proj.R.T @ np.diag([-1.0, -1.0, 1.0])
+    to_world[:3, 3] = proj.C
+    return {
+        "type": "projector",
+        "fov": fov,
+        "fov_axis": "x",
+        "scale": float(brightness),
+        "to_world": mi.ScalarTransform4f(to_world.tolist()),
+        "irradiance": {"type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(texture, dtype=np.float32)),
+                       "raw": True, "wrap_mode": "clamp", "filter_type": filter_type,
+                       "to_uv": mi.ScalarTransform3f(to_uv.tolist())},
+    }
+
+
+def set_projector_texture(mi, mi_scene, projector_id: str, texture: np.ndarray) -> None:
+    """Replace the projector's texture in place (same size): no scene rebuild, no recompile."""
+    params = mi.traverse(mi_scene)
+    key = f"{projector_key(projector_id)}.irradiance.data"
+    params[key] = mi.TensorXf(np.ascontiguousarray(texture, dtype=np.float32))
+    params.update()
+
+
+def build_scene(mi, dr, scene: cfg.Scene, geometry: list[Geometry], lights: list[str] | None = None,
+                projector: tuple[str, PinholeCamera, np.ndarray] | None = None):
+    """The Mitsuba scene of ``scene`` with the lights whose ids are in ``lights`` (all if None),
+    and ``projector`` = (id, calibrated projector, bordered texture) on, if given."""
     register_pinhole_sensor(mi, dr)
     d: dict = {"type": "scene",
                "integrator": {"type": "path", "max_depth": scene.render.max_depth, "hide_emitters": False}}
@@ -171,6 +209,13 @@ def build_scene(mi, dr, scene: cfg.Scene, geometry: list[Geometry], lights: list
             d[key] = {"type": "point", "position": list(light.position), "intensity": _rgb(light.intensity)}
         elif isinstance(light, cfg.AmbientLight):
             d[key] = {"type": "constant", "radiance": _rgb(light.radiance)}
+    if projector is not None:
+        from .projector import supersample_factor
+
+        pid, proj, texture = projector
+        p = next(p for p in scene.projectors if p.id == pid)
+        d[projector_key(pid)] = projector_emitter(mi, proj, texture, p.brightness, supersample_factor(p.fill_factor),
+                                                  p.filter)
     return mi.load_dict(d)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__, backend, io
 from . import config as cfg
-from .acquisition import Shot, expand
+from .acquisition import Frame, Shot, expand
 from .camera import PinholeCamera
 from .errors import UserError
 from .geometry import scene_geometry
@@ -84,10 +84,12 @@ def _sha256(data: bytes) -> str:
 class _Dataset:
     """The output folder while it is being written: files with hashes, jobs done, manifest."""
 
-    def __init__(self, root: Path, scene: cfg.Scene, scene_sha: str, variant: str, versions: dict, force: bool):
+    def __init__(self, root: Path, scene: cfg.Scene, scene_sha: str, variant: str, versions: dict, force: bool,
+                 inputs_sha: dict[str, str]):
         self.root = root
         self.scene = scene
         self.scene_sha = scene_sha
+        self.inputs_sha = inputs_sha  # job scope → sha256 of the inputs that scope depends on
         self.variant = variant
         self.versions = versions
         self.files: dict[str, str] = {}
@@ -111,7 +113,8 @@ class _Dataset:
                 self.exposure = old.get("exposure", {})
 
     def job_hash(self, job_id: str) -> str:
-        key = {"job": job_id, "scene": self.scene_sha, "variant": self.variant, "generator": __version__}
+        scope = job_id.split("/", 1)[0]
+        key = {"job": job_id, "inputs": self.inputs_sha[scope], "variant": self.variant, "generator": __version__}
         return _sha256(json.dumps(key, sort_keys=True).encode())
 
     def done(self, job_id: str) -> bool:
@@ -131,6 +134,12 @@ class _Dataset:
         self.jobs[job_id] = {"hash": self.job_hash(job_id), "files": sorted(rels), **extra}
         self.write_manifest(complete=False)
 
+    def keep_only(self, job_ids: set[str], static: set[str]) -> None:
+        """Forget jobs (and their files) that the current plan no longer has."""
+        self.jobs = {k: v for k, v in self.jobs.items() if k in job_ids}
+        wanted = set(static) | {rel for job in self.jobs.values() for rel in job["files"]}
+        self.files = {k: v for k, v in self.files.items() if k in wanted}
+
     def write_manifest(self, complete: bool) -> dict:
         manifest = {
             "schema": 1,
@@ -139,7 +148,8 @@ class _Dataset:
             "scene": {"name": self.scene.name, "sha256": self.scene_sha, "file": "scene.resolved.yaml"},
             "objects": [o.id for o in self.scene.objects],
             "cameras": {c.id: {"file": f"cameras/{c.id}.json", "block": "cameras"} for c in self.scene.cameras},
-            "projectors": {},
+            "lights": {light.id: cfg.scene_to_data(light) for light in self.scene.lights},
+            "projectors": {p.id: {"file": f"projectors/{p.id}.json"} for p in self.scene.projectors},
             "shots": self.shots,
             "truth": self.truth,
             "exposure": self.exposure,
@@ -148,6 +158,18 @@ class _Dataset:
         }
         io.write_json(self.root / MANIFEST, manifest)
         return manifest
+
+
+def _inputs_sha(scene: cfg.Scene) -> dict[str, str]:
+    """sha256 of what each job scope depends on: truth on geometry and cameras only (so a new
+    spp, seed or light does not redo the ray casts); shots on the whole scene. Mesh files enter
+    by their content, not their name."""
+    meshes = {o.file: io.sha256_file(o.file) for o in scene.objects if isinstance(o, cfg.MeshFile)}
+    data = cfg.scene_to_data(scene)
+    geometry = {"objects": data["objects"], "cameras": data["cameras"], "meshes": meshes}
+    whole = {"scene": data, "meshes": meshes}
+    return {"truth": _sha256(json.dumps(geometry, sort_keys=True).encode()),
+            "shot": _sha256(json.dumps(whole, sort_keys=True).encode())}
 
 
 def _write_static(ds: _Dataset, cameras: dict[str, PinholeCamera], resolved_yaml: str) -> None:
@@ -163,6 +185,40 @@ def default_output(scene: cfg.Scene) -> Path:
     return Path("renders") / scene.name
 
 
+class _Patterns:
+    """Loads each (projector, pattern) once; maps its frames to acquisition Frames."""
+
+    def __init__(self, scene: cfg.Scene, scene_file: Path):
+        self.scene = scene
+        self.base_dir = Path(scene_file).resolve().parent
+        self.sequences: dict[tuple[str, str], object] = {}
+
+    def sequence(self, pid: str, pattern: str):
+        from .patterns import load_pattern
+
+        key = (pid, pattern)
+        if key not in self.sequences:
+            intr = next(p for p in self.scene.projectors if p.id == pid).intrinsics
+            i = [p.id for p in self.scene.projectors].index(pid)
+            try:
+                self.sequences[key] = load_pattern(pattern, resolution=(intr.width, intr.height),
+                                                   base_dir=self.base_dir)
+            except UserError as exc:
+                raise UserError(exc.message, file=exc.file, path=exc.path or f"projectors[{i}].pattern") from None
+        return self.sequences[key]
+
+    def frames(self, pid: str, pattern: str) -> list[Frame]:
+        return [Frame(id=f.id_suffix, name=f.name, index=f.index, bit=f.bit, axis=f.axis, inverse=f.inverse)
+                for f in self.sequence(pid, pattern).frames]
+
+    def image(self, shot: Shot) -> np.ndarray:
+        return self.sequence(shot.projector, shot.pattern).frames[shot.frame.index].image
+
+    def sha(self) -> str:
+        return _sha256(json.dumps(sorted((k[0], k[1], getattr(v, "sha256", "")) for k, v in self.sequences.items())
+                                  ).encode())
+
+
 def render_dataset(scene_file: str | Path | None = None, out: str | Path | None = None, variant: str = "auto",
                    overrides: Overrides = Overrides(), force: bool = False) -> Path:
     """Render ``scene_file`` (default: scenes/benchmark.yaml) into a dataset folder; return it."""
@@ -170,23 +226,54 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     scene_file = Path(scene_file) if scene_file else DEFAULT_SCENE
     scene = apply_overrides(cfg.load_scene(scene_file), overrides)
     geometry = scene_geometry(scene, scene_file)
-    cameras, shots = expand(scene)
+    patterns = _Patterns(scene, scene_file)
+    cameras, projectors, shots = expand(scene, patterns.frames)
     root = Path(out) if out else default_output(scene)
     resolved_yaml = cfg.dump_scene_yaml(scene)
     scene_sha = _sha256(resolved_yaml.encode())
+    inputs_sha = _inputs_sha(scene)
+    inputs_sha["shot"] = _sha256((inputs_sha["shot"] + patterns.sha()).encode())
 
     mi, dr, chosen = backend.mitsuba(variant)
-    ds = _Dataset(root, scene, scene_sha, chosen, backend.versions(), force)
+    ds = _Dataset(root, scene, scene_sha, chosen, backend.versions(), force, inputs_sha)
     root.mkdir(parents=True, exist_ok=True)
     _write_static(ds, cameras, resolved_yaml)
+    static = {"scene.resolved.yaml", *(f"cameras/{c}.json" for c in cameras)}
+    for pid, proj in projectors.items():
+        rel = f"projectors/{pid}.json"
+        io.write_json(root / rel, {**proj.to_json(), "model": "pinhole projector"})
+        ds.files[rel] = io.sha256_file(root / rel)
+        static.add(rel)
 
-    from .mitsuba_scene import build_scene, load_sensor
+    from .mitsuba_scene import build_scene, load_sensor, set_projector_texture
+    from .projector import projector_pixels, projector_texture
     from .render import render_image
     from .sensor import deliver_png16
-    from .truth import cast_truth
+    from .truth import cast_truth, visibility
 
-    mi_scene = build_scene(mi, dr, scene, geometry)
+    scenes: dict[tuple, object] = {}
+    current_texture: dict[tuple, int] = {}
+
+    def mitsuba_scene_for(shot: Shot | None):
+        """The Mitsuba scene of a shot's lighting condition (built once), its texture set."""
+        condition = shot.condition if shot is not None else ((), None)
+        texture = None
+        if shot is not None and shot.projector is not None:
+            p = next(p for p in scene.projectors if p.id == shot.projector)
+            texture = projector_texture(patterns.image(shot), p.fill_factor)
+        if condition not in scenes:
+            proj = (shot.projector, projectors[shot.projector], texture) if texture is not None else None
+            scenes[condition] = build_scene(mi, dr, scene, geometry, lights=list(condition[0]), projector=proj)
+        elif texture is not None and current_texture.get(condition) != (shot.pattern, shot.frame.index):
+            set_projector_texture(mi, scenes[condition], shot.projector, texture)
+        if texture is not None:
+            current_texture[condition] = (shot.pattern, shot.frame.index)
+        return scenes[condition]
+
+    point_lights = {light.id: np.array(light.position) for light in scene.lights if isinstance(light, cfg.PointLight)}
     jobs = [("truth", cam_id) for cam_id in cameras] + [("shot", s) for s in shots]
+    ds.keep_only({f"truth/{c}" for c in cameras} | {f"shot/{s.id}" for s in shots}, static)
+    ds.shots = [dict(s.manifest_entry(), seed=s.seed(scene.render.seed)) for s in shots]
     n_done = 0
     try:
         for kind, item in jobs:
@@ -195,21 +282,42 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                 cam = cameras[item]
                 job_id = f"truth/{cam.id}"
                 layers = {name: f"truth/{cam.id}/{fname}" for name, (fname, _) in TRUTH_LAYERS.items()}
+                for pid in projectors:
+                    layers[f"projector_{pid}_uv"] = f"truth/{cam.id}/projector_{pid}_uv.exr"
+                for source in [*point_lights, *projectors]:
+                    layers[f"shadow_{source}"] = f"truth/{cam.id}/shadow_{source}.png"
+                if point_lights or projectors:
+                    layers["noshadow"] = f"truth/{cam.id}/noshadow.png"
                 ds.truth[cam.id] = layers
                 if not ds.done(job_id):
+                    mi_scene = mitsuba_scene_for(None)
                     maps = cast_truth(mi, dr, mi_scene, cam, len(scene.objects))
                     for name, (_, writer) in TRUTH_LAYERS.items():
                         writer(root / layers[name], maps[name])
+                    lit_all = maps["mask"] > 0
+                    sources = dict(point_lights)
+                    for pid, proj in projectors.items():
+                        uv = projector_pixels(proj, maps["position"])
+                        seen = visibility(mi, dr, mi_scene, maps["position"], maps["normal_world"], proj.C)
+                        lit = seen & np.isfinite(uv[..., 0])
+                        uv[~lit] = np.nan
+                        io.write_exr(root / layers[f"projector_{pid}_uv"], {"u": uv[..., 0], "v": uv[..., 1]})
+                        io.write_png(root / layers[f"shadow_{pid}"], np.where(lit, 255, 0).astype(np.uint8))
+                        lit_all &= lit
+                    for lid, position in sources.items():
+                        lit = visibility(mi, dr, mi_scene, maps["position"], maps["normal_world"], position)
+                        io.write_png(root / layers[f"shadow_{lid}"], np.where(lit, 255, 0).astype(np.uint8))
+                        lit_all &= lit
+                    if "noshadow" in layers:
+                        io.write_png(root / layers["noshadow"], np.where(lit_all, 255, 0).astype(np.uint8))
                     ds.record(job_id, list(layers.values()))
                     log.info("truth %s: %d×%d px in %.2f s", cam.id, cam.width, cam.height, time.perf_counter() - t0)
             else:
                 shot: Shot = item
                 job_id = f"shot/{shot.id}"
                 images = {"exr": f"images/{shot.id}.exr", "png": f"images/{shot.id}.png"}
-                ds.shots.append({"id": shot.id, "camera": shot.camera, "block": shot.block,
-                                 "lights": list(shot.lights), "projector": None, "focus_distance": None,
-                                 "seed": shot.seed(scene.render.seed), "images": images})
                 if not ds.done(job_id):
+                    mi_scene = mitsuba_scene_for(shot)
                     sensor = load_sensor(mi, dr, cameras[shot.camera], scene.render.spp, scene.render.sampler)
                     rgb = render_image(mi, mi_scene, sensor, scene.render.spp, shot.seed(scene.render.seed))
                     io.write_exr_rgb(root / images["exr"], rgb)

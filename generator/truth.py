@@ -95,3 +95,43 @@ def cast_truth(mi, dr, mi_scene, camera: PinholeCamera, n_objects: int) -> dict[
     dtype = np.uint8 if n_objects < 255 else np.uint16
     out["objects"] = objects.astype(dtype).reshape(H, W)
     return out
+
+
+# Offset of a shadow ray's origin along the surface normal, metres: far above float32
+# round-off at laboratory distances (~1e-7 m at 1 m) and far below any feature size.
+SHADOW_EPSILON = 2e-5
+
+
+def visibility(mi, dr, mi_scene, position: np.ndarray, normal_world: np.ndarray, source: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the surface point sees ``source`` (a point, world) unoccluded and faces it.
+
+    position, normal_world : (H, W, 3) float32 ground-truth layers (NaN where no surface).
+    """
+    H, W = position.shape[:2]
+    p = position.reshape(-1, 3).astype(np.float64)
+    n = normal_world.reshape(-1, 3).astype(np.float64)
+    valid = np.isfinite(p).all(axis=1)
+    to_source = np.asarray(source, dtype=np.float64) - p
+    dist = np.linalg.norm(to_source, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        d = to_source / dist[:, None]
+        facing = np.sum(d * n, axis=1) > 0
+    todo = valid & facing
+    lit = np.zeros(len(p), dtype=bool)
+    if todo.any():
+        o = p[todo] + SHADOW_EPSILON * n[todo]
+        dd = np.asarray(source, dtype=np.float64) - o
+        maxt = np.linalg.norm(dd, axis=1)
+        dd /= maxt[:, None]
+        if mi.variant().startswith("scalar"):
+            occluded = np.array([mi_scene.ray_test(mi.Ray3f(mi.Point3f(*oo), mi.Vector3f(*ddd), float(t) * (1 - 1e-6)))
+                                 for oo, ddd, t in zip(o.astype(np.float32).tolist(), dd.astype(np.float32).tolist(),
+                                                       maxt)], dtype=bool)
+        else:
+            ray = mi.Ray3f(mi.Point3f(np.ascontiguousarray(o.T, dtype=np.float32)),
+                           mi.Vector3f(np.ascontiguousarray(dd.T, dtype=np.float32)),
+                           mi.Float(np.ascontiguousarray(maxt * (1 - 1e-6), dtype=np.float32)),
+                           mi.Float(0.0), mi.Color0f())
+            occluded = np.array(mi_scene.ray_test(ray), dtype=bool)
+        lit[np.flatnonzero(todo)] = ~occluded
+    return lit.reshape(H, W)

@@ -34,6 +34,14 @@ def test_resolved_scene_round_trips(name, write_scene):
     assert again == scene
 
 
+def test_resolved_scene_fills_defaults(sphere_scene, write_scene):
+    sphere_scene["objects"].append({"id": "wave", "shape": "protruding_sine", "period": 0.04})
+    data = cfg.scene_to_data(cfg.load_scene(write_scene(sphere_scene)))
+    assert data["objects"][0]["material"] == {"type": "plaster", "albedo": 0.8}
+    assert data["objects"][2]["amplitude"] == 0.02  # half the period, as the study's article
+    assert data["render"] == {"spp": 16, "max_depth": 3, "seed": 0, "sampler": "ldsampler"}
+
+
 def test_intrinsics_forms_agree(sphere_scene, write_scene):
     explicit = cfg.load_scene(write_scene(sphere_scene)).cameras[0]
     sphere_scene["cameras"][0]["intrinsics"] = {"width": 320, "height": 240,
@@ -97,7 +105,9 @@ BAD_INPUTS = [
     ("cameras.0.intrinsics", {"preset": "isprs"}, "cameras[0].intrinsics.preset",
      "did you mean 'isprs_benchmark'?"),
     ("cameras.0.intrinsics.K", [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "cameras[0].intrinsics", "give exactly one of"),
-    ("render.spp", 10, "render.spp", "ldsampler needs a power of two, got 10"),
+    ("render.spp", 10, "render.spp", "ldsampler needs a power of 4 (4, 16, 64, 256, ...), got 10"),
+    ("render.spp", 32, "render.spp", "ldsampler needs a power of 4"),
+    ("objects.0.material", {"type": "diffuse"}, "objects[0].material", "a diffuse material needs an albedo"),
     ("render.sampler", "sobol", "render.sampler", "expected one of 'ldsampler'"),
     ("camras", [], "", "unknown key 'camras' (did you mean 'cameras'?)"),
     ("schema", 2, "schema", "this generator reads schema 1, got 2"),
@@ -150,7 +160,9 @@ def test_mesh_path_is_relative_to_the_scene_file(sphere_scene, write_scene, tmp_
                                     "position": [0.3, 0, 0.05], "scale": 0.5})
     from generator.geometry import scene_geometry
 
-    geoms = scene_geometry(cfg.load_scene(write_scene(sphere_scene)), tmp_path / "scene.yaml")
+    scene = cfg.load_scene(write_scene(sphere_scene))
+    assert scene.objects[2].file == str(tmp_path / "meshes" / "cube.stl")  # absolute in the resolved scene
+    geoms = scene_geometry(scene, tmp_path / "scene.yaml")
     bounds = geoms[2].mesh.bounds
     assert np.allclose(bounds, [[0.275, -0.025, 0.025], [0.325, 0.025, 0.075]])
 

@@ -34,7 +34,7 @@ def test_layout_and_manifest(sphere_dataset, mitsuba):
     assert shot["images"] == {"exr": "images/cam0.exr", "png": "images/cam0.png"}
     assert shot["projector"] is None and shot["focus_distance"] is None
     assert set(m["truth"]["cam0"]) == {"depth", "range", "normal_camera", "normal_world", "position", "mask",
-                                       "objects"}
+                                       "objects", "shadow_key", "noshadow"}
     on_disk = sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file() and p.name != "manifest.json")
     assert sorted(m["files"]) == on_disk
     for rel, digest in m["files"].items():
@@ -116,7 +116,11 @@ def test_determinism_and_resume(sphere_dataset, tmp_path, caplog):
 
 def test_changed_settings_rerender(sphere_dataset, tmp_path):
     out = tmp_path / "seeded"
+    render_dataset(SCENES / "sphere_on_plane.yaml", out, overrides=Overrides(resolution_scale=0.5, spp=4))
+    depth = out / "truth/cam0/depth.exr"
+    stamp = depth.stat().st_mtime_ns
     render_dataset(SCENES / "sphere_on_plane.yaml", out, overrides=Overrides(resolution_scale=0.5, spp=4, seed=7))
+    assert depth.stat().st_mtime_ns == stamp  # a new seed re-renders shots, not the ray-cast truth
     files = json.loads((out / "manifest.json").read_text())["files"]
     first = json.loads((sphere_dataset / "manifest.json").read_text())["files"]
     assert files["images/cam0.exr"] != first["images/cam0.exr"]  # another seed, other noise
@@ -126,14 +130,14 @@ def test_changed_settings_rerender(sphere_dataset, tmp_path):
 def test_refuses_another_scenes_folder(sphere_dataset, write_scene, sphere_scene, capsys):
     sphere_scene["name"] = "other"
     path = write_scene(sphere_scene)
-    assert cli.main(["render", str(path), "--out", str(sphere_dataset), "--spp", "1", "--resolution-scale",
+    assert cli.main(["render", str(path), "--out", str(sphere_dataset), "--spp", "4", "--resolution-scale",
                      "0.1", "--quiet"]) == 2
     assert "holds a dataset of scene 'sphere-on-plane'" in capsys.readouterr().err
 
 
 def test_bad_overrides(capsys):
     assert cli.main(["render", str(SCENES / "sphere_on_plane.yaml"), "--spp", "12"]) == 2
-    assert "--spp: ldsampler needs a power of two, got 12" in capsys.readouterr().err
+    assert "--spp: ldsampler needs a power of 4 (4, 16, 64, 256, ...), got 12" in capsys.readouterr().err
     assert cli.main(["render", str(SCENES / "sphere_on_plane.yaml"), "--resolution-scale", "-1"]) == 2
     assert "--resolution-scale: must be within (0, 8], got -1.0" in capsys.readouterr().err
     assert cli.main(["render", str(SCENES / "sphere_on_plane.yaml"), "--variant", "gpu"]) == 2
@@ -142,7 +146,7 @@ def test_bad_overrides(capsys):
 
 @pytest.mark.parametrize("name", sorted(p.name for p in SCENES.glob("*.yaml")))
 def test_every_shipped_scene_renders(name, tmp_path):
-    root = render_dataset(SCENES / name, tmp_path / "out", overrides=Overrides(resolution_scale=0.1, spp=1))
+    root = render_dataset(SCENES / name, tmp_path / "out", overrides=Overrides(resolution_scale=0.1, spp=4))
     ds = dataset.load(root)
     assert ds.manifest["complete"] and ds.verify() == []
     for shot in ds.shots:

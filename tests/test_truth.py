@@ -18,7 +18,7 @@ from .conftest import SCENES
 def sphere_truth(mitsuba):
     mi, dr, _ = mitsuba
     scene = cfg.load_scene(SCENES / "sphere_on_plane.yaml")
-    cameras, _ = expand(scene)
+    cameras, _, _ = expand(scene)
     cam = cameras["cam0"].scaled(0.5)  # 160×120, principal point stays off-centre
     mi_scene = build_scene(mi, dr, scene, scene_geometry(scene, SCENES / "sphere_on_plane.yaml"))
     return cam, cast_truth(mi, dr, mi_scene, cam, len(scene.objects))
@@ -99,7 +99,7 @@ def test_mesh_truth_box_top_face(mitsuba, sphere_scene, write_scene):
     sphere_scene["cameras"][0]["pose"] = {"position": [0.05, -0.02, 1.2], "look_at": [0, 0, 0], "up": [0, 1, 0]}
     path = write_scene(sphere_scene)
     scene = cfg.load_scene(path)
-    cameras, _ = expand(scene)
+    cameras, _, _ = expand(scene)
     cam = cameras["cam0"].scaled(0.25)
     t = cast_truth(mi, dr, build_scene(mi, dr, scene, scene_geometry(scene, path)), cam, 1)
     top = t["objects"] == 1
