@@ -37,6 +37,9 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("dataset", help="dataset folder")
 
     sub.add_parser("presets", help="list the named camera presets")
+    from . import patterns_cli
+
+    patterns_cli.add_parser(sub)
     return p
 
 
@@ -97,7 +100,14 @@ def _cmd_presets(args) -> int:
     return 0
 
 
-COMMANDS = {"render": _cmd_render, "validate": _cmd_validate, "info": _cmd_info, "presets": _cmd_presets}
+def _cmd_patterns(args) -> int:
+    from . import patterns_cli
+
+    return patterns_cli.run(args)
+
+
+COMMANDS = {"render": _cmd_render, "validate": _cmd_validate, "info": _cmd_info, "presets": _cmd_presets,
+            "patterns": _cmd_patterns}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -660,7 +660,7 @@ class Frame:
     axis: Axis | None = None  # the coded image axis: "col" (stripes vary along x) or "row"
     bit: int | None = None  # Gray bit (0 = MSB, coarsest) or colour-spectrum level (0 = n = 1)
     inverse: bool = False  # the inverse (1 − image) of the previous frame
-    info: Mapping[str, Any] = field(default_factory=dict)  # generator extras: bits, stripe_px, step, n, ...
+    info: Mapping[str, Any] = field(default_factory=dict, hash=False)  # extras: bits, stripe_px, step, n, ...
     make: Callable[[], np.ndarray] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
 
     @property
@@ -680,7 +680,7 @@ class PatternSequence:
     name: str
     source: str  # the recipe file, the image file, or "<generator>" for a direct call
     generator: str  # a GENERATORS key, or "image"
-    params: Mapping[str, Any]  # the full parameter set (defaults filled), plain data
+    params: Mapping[str, Any] = field(hash=False)  # the full parameter set (defaults filled), plain data
     seed: int | None
     resolution: tuple[int, int]  # (width, height) in projector pixels
     frames: tuple[Frame, ...]
