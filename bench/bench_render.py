@@ -1,6 +1,6 @@
 """Render benchmark: what the pipeline costs on top of Mitsuba, what ground truth costs, which sampler.
 
-Run by hand, never in CI (a full run takes several minutes; ``--quick`` about one):
+Run by hand, never in CI (a full run takes 2–5 minutes; ``--quick`` under one):
 
     .venv/bin/python bench/bench_render.py            # 1360×904, 64 spp, scenes/benchmark.yaml
     .venv/bin/python bench/bench_render.py --quick    # smoke test: resolution scale 0.25, 16 spp
@@ -13,9 +13,10 @@ Machines are noisy, so every headline is a RATIO of two timings taken side by si
    sensors the way the pipeline does and times only the ``mi.render`` calls (with the conversion to
    numpy, so the work is really done). Also printed: the ratio to that subprocess's whole wall time
    (start-up, imports, scene building and renders). After its timed part, the bare subprocess also
-   times the pipeline's other work (ground truth of every camera, EXR/PNG writing, sha256) so the
-   difference can be broken down; whatever is left is "residual". The two subprocesses alternate
-   ``--repeats`` times (which one goes first alternates too); medians are reported. Goal: ≤ 1.10.
+   times the pipeline's other work (ground truth of every camera with its shadow rays, EXR/PNG
+   writing, sha256) so the difference can be broken down; whatever is left is "residual". The two
+   subprocesses alternate ``--repeats`` times (which one goes first alternates too); medians are
+   reported. Goal: ≤ 1.10.
    ``--pipeline-log`` runs plasterbench without ``--quiet`` and adds its own per-job times.
    The first run on a machine also pays drjit's kernel compilation (cached in ~/.drjit afterwards).
 2. Ground-truth share. ``generator.truth.cast_truth`` of one camera, warm (a second call), divided
@@ -248,7 +249,6 @@ def run_bare(args, tmp: Path, repeat: int) -> dict:
     r["startup_mitsuba"] = r["t_import"] - r["t_model"]
     r["startup_build"] = r["t_build"] - r["t_import"]
     r["truth_cold_sum"] = r["truth_build"] + sum(r["truth_cold"].values()) + r["shadows"]
-    r["writing"] = r["truth_write"] + r["image_write"] + r["hashing"]
     r["exit"] = (t_launch + wall) - r["t_done"]
     return r
 
@@ -287,11 +287,13 @@ def overhead_and_truth(args) -> dict:
         ("+ build_scene and sensors", med(bare_runs, "startup_build")),
         ("= bare subprocess to its last render", med(bare_runs, "wall_bare")),
         ("+ ground truth, all cameras (cold, + shadows)", med(bare_runs, "truth_cold_sum")),
-        ("+ write truth/EXR/PNG (sRGB), sha256", med(bare_runs, "writing")),
+        ("+ write truth layers (EXR, PNG)", med(bare_runs, "truth_write")),
+        ("+ write images (EXR, sRGB 16-bit PNG)", med(bare_runs, "image_write")),
+        ("+ sha256 of the files written", med(bare_runs, "hashing")),
         ("+ process exit", med(bare_runs, "exit")),
     ]
-    accounted = med(bare_runs, "wall_bare") + med(bare_runs, "truth_cold_sum") + med(bare_runs, "writing") \
-        + med(bare_runs, "exit")
+    accounted = sum(med(bare_runs, k) for k in ("wall_bare", "truth_cold_sum", "truth_write", "image_write",
+                                                 "hashing", "exit"))
     parts.append(("+ residual (manifest, slower renders, noise)", pipe - accounted))
     parts.append(("= plasterbench render subprocess", pipe))
     for label, seconds in parts:
