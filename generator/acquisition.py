@@ -115,3 +115,30 @@ def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
                             "give the groups different patterns or cameras", path="shots")
         seen[s.id] = s
     return cameras, projectors, shots
+
+
+def render_units(shots: Sequence[Shot], packable: Callable[[Shot], bool], pack: bool = True) -> list[tuple[Shot, ...]]:
+    """Group shots into render units: up to three consecutive monochrome projector frames of the
+    same camera, condition and pattern share one RGB render (one frame per channel).
+
+    Light transport does not mix colour channels, and path sampling does not depend on the
+    emitted colour, so for a grey scene a packed channel equals the frame rendered alone with
+    the same seed (../shared/MITSUBA.md; tests/test_packing.py checks it bit for bit). The seed
+    of a unit is its first shot's, whether or not ``pack`` is on, so packing changes no pixel.
+    """
+    units: list[list[Shot]] = []
+    for shot in shots:
+        last = units[-1] if units else None
+        if (last is not None and len(last) < 3 and packable(shot) and packable(last[0])
+                and (last[0].camera, last[0].condition, last[0].pattern) == (shot.camera, shot.condition, shot.pattern)):
+            last.append(shot)
+        else:
+            units.append([shot])
+    if not pack:
+        return [(s,) for unit in units for s in unit]
+    return [tuple(u) for u in units]
+
+
+def unit_seeds(shots: Sequence[Shot], packable: Callable[[Shot], bool], base_seed: int) -> dict[str, int]:
+    """Seed of every shot: its packing unit's first shot's seed (see render_units)."""
+    return {s.id: unit[0].seed(base_seed) for unit in render_units(shots, packable, pack=True) for s in unit}

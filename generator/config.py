@@ -610,6 +610,9 @@ class RenderSettings:
     max_depth: int = 3
     seed: int = 0
     sampler: Literal["ldsampler", "independent", "stratified", "multijitter"] = "ldsampler"
+    # Render three monochrome projector frames as the R, G, B of one render when every
+    # material and light is grey (exactly the same pixels, about a third of the time).
+    pack_channels: bool = True
 
     def _check(self, fail) -> None:
         if not 1 <= self.spp <= 1 << 16:

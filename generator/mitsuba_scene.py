@@ -177,9 +177,18 @@ def projector_emitter(mi, proj: PinholeCamera, texture: np.ndarray, brightness: 
     }
 
 
-def set_projector_texture(mi, mi_scene, projector_id: str, texture: np.ndarray) -> None:
-    """Replace the projector's texture in place (same size): no scene rebuild, no recompile."""
-    params = mi.traverse(mi_scene)
+def set_projector_texture(mi, mi_scene, projector_id: str, texture: np.ndarray, cache: dict | None = None) -> None:
+    """Replace the projector's texture in place (same size): no scene rebuild, no recompile.
+
+    ``cache`` (owned by the caller, keyed by the scene) keeps ``mi.traverse``'s result, which
+    costs about as much as the update itself.
+    """
+    if cache is None:
+        params = mi.traverse(mi_scene)
+    else:
+        params = cache.get(id(mi_scene))
+        if params is None:
+            params = cache[id(mi_scene)] = mi.traverse(mi_scene)
     key = f"{projector_key(projector_id)}.irradiance.data"
     params[key] = mi.TensorXf(np.ascontiguousarray(texture, dtype=np.float32))
     params.update()

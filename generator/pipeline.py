@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__, backend, io
 from . import config as cfg
-from .acquisition import Frame, Shot, expand
+from .acquisition import Frame, Shot, expand, render_units, unit_seeds
 from .camera import PinholeCamera
 from .errors import UserError
 from .geometry import scene_geometry
@@ -160,6 +160,28 @@ class _Dataset:
         return manifest
 
 
+def _unit_job(unit) -> str:
+    return "shot/" + "+".join(s.id for s in unit)
+
+
+def _is_mono(image: np.ndarray) -> bool:
+    return image.ndim == 2 or bool(np.all(image == image[..., :1]))
+
+
+def _mono(image: np.ndarray) -> np.ndarray:
+    return image if image.ndim == 2 else image[..., 0]
+
+
+def _grey(value) -> bool:
+    return not isinstance(value, tuple) or value[0] == value[1] == value[2]
+
+
+def _grey_scene(scene: cfg.Scene) -> bool:
+    """Every material and light is grey, so that colour channels carry independent copies."""
+    return (all(o.material.is_grey for o in scene.objects)
+            and all(_grey(getattr(light, "intensity", getattr(light, "radiance", 0.0))) for light in scene.lights))
+
+
 def _inputs_sha(scene: cfg.Scene) -> dict[str, str]:
     """sha256 of what each job scope depends on: truth on geometry and cameras only (so a new
     spp, seed or light does not redo the ray casts); shots on the whole scene. Mesh files enter
@@ -252,28 +274,47 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     from .truth import cast_truth, visibility
 
     scenes: dict[tuple, object] = {}
-    current_texture: dict[tuple, int] = {}
+    current_texture: dict[tuple, tuple] = {}
+    traversals: dict = {}  # lives as long as `scenes`, so the ids it is keyed by stay unique
 
-    def mitsuba_scene_for(shot: Shot | None):
-        """The Mitsuba scene of a shot's lighting condition (built once), its texture set."""
+    def mitsuba_scene_for(unit: tuple[Shot, ...] | None):
+        """The Mitsuba scene of a unit's lighting condition (built once), its texture set."""
+        shot = unit[0] if unit else None
         condition = shot.condition if shot is not None else ((), None)
-        texture = None
+        texture, key = None, None
         if shot is not None and shot.projector is not None:
             p = next(p for p in scene.projectors if p.id == shot.projector)
-            texture = projector_texture(patterns.image(shot), p.fill_factor)
+            if len(unit) == 1:
+                image = patterns.image(shot)
+            else:  # one monochrome frame per channel
+                frames = [_mono(patterns.image(s)) for s in unit]
+                frames += [np.zeros_like(frames[0])] * (3 - len(frames))
+                image = np.stack(frames, axis=-1)
+            texture = projector_texture(image, p.fill_factor)
+            key = tuple((s.pattern, s.frame.index) for s in unit)
         if condition not in scenes:
             proj = (shot.projector, projectors[shot.projector], texture) if texture is not None else None
             scenes[condition] = build_scene(mi, dr, scene, geometry, lights=list(condition[0]), projector=proj)
-        elif texture is not None and current_texture.get(condition) != (shot.pattern, shot.frame.index):
-            set_projector_texture(mi, scenes[condition], shot.projector, texture)
+        elif texture is not None and current_texture.get(condition) != key:
+            set_projector_texture(mi, scenes[condition], shot.projector, texture, traversals)
         if texture is not None:
-            current_texture[condition] = (shot.pattern, shot.frame.index)
+            current_texture[condition] = key
         return scenes[condition]
 
+    grey = _grey_scene(scene)
+
+    def packable(shot: Shot) -> bool:
+        return grey and shot.projector is not None and _is_mono(patterns.image(shot))
+
+    units = render_units(shots, packable, pack=scene.render.pack_channels)
+    seeds = unit_seeds(shots, packable, scene.render.seed)
+
     point_lights = {light.id: np.array(light.position) for light in scene.lights if isinstance(light, cfg.PointLight)}
-    jobs = [("truth", cam_id) for cam_id in cameras] + [("shot", s) for s in shots]
-    ds.keep_only({f"truth/{c}" for c in cameras} | {f"shot/{s.id}" for s in shots}, static)
-    ds.shots = [dict(s.manifest_entry(), seed=s.seed(scene.render.seed)) for s in shots]
+    jobs = [("truth", cam_id) for cam_id in cameras] + [("shot", u) for u in units]
+    ds.keep_only({f"truth/{c}" for c in cameras} | {_unit_job(u) for u in units}, static)
+    packed = {s.id: [t.id for t in u] for u in units if len(u) > 1 for s in u}
+    ds.shots = [dict(s.manifest_entry(), seed=seeds[s.id], **({"packed_with": packed[s.id]} if s.id in packed else {}))
+                for s in shots]
     n_done = 0
     try:
         for kind, item in jobs:
@@ -313,19 +354,25 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                     ds.record(job_id, list(layers.values()))
                     log.info("truth %s: %d×%d px in %.2f s", cam.id, cam.width, cam.height, time.perf_counter() - t0)
             else:
-                shot: Shot = item
-                job_id = f"shot/{shot.id}"
-                images = {"exr": f"images/{shot.id}.exr", "png": f"images/{shot.id}.png"}
+                unit: tuple[Shot, ...] = item
+                job_id = _unit_job(unit)
                 if not ds.done(job_id):
-                    mi_scene = mitsuba_scene_for(shot)
-                    sensor = load_sensor(mi, dr, cameras[shot.camera], scene.render.spp, scene.render.sampler)
-                    rgb = render_image(mi, mi_scene, sensor, scene.render.spp, shot.seed(scene.render.seed))
-                    io.write_exr_rgb(root / images["exr"], rgb)
-                    png, scale = deliver_png16(rgb)
-                    io.write_png(root / images["png"], png)
-                    ds.exposure[shot.id] = scale
-                    ds.record(job_id, list(images.values()))
-                    log.info("shot %s: %d spp in %.2f s", shot.id, scene.render.spp, time.perf_counter() - t0)
+                    mi_scene = mitsuba_scene_for(unit)
+                    first = unit[0]
+                    sensor = load_sensor(mi, dr, cameras[first.camera], scene.render.spp, scene.render.sampler)
+                    rgb = render_image(mi, mi_scene, sensor, scene.render.spp, seeds[first.id])
+                    written = []
+                    for k, shot in enumerate(unit):
+                        image = rgb if len(unit) == 1 else np.repeat(rgb[..., k : k + 1], 3, axis=-1)
+                        images = {"exr": f"images/{shot.id}.exr", "png": f"images/{shot.id}.png"}
+                        io.write_exr_rgb(root / images["exr"], image)
+                        png, scale = deliver_png16(image)
+                        io.write_png(root / images["png"], png)
+                        ds.exposure[shot.id] = scale
+                        written += images.values()
+                    ds.record(job_id, written)
+                    log.info("shot %s: %d spp in %.2f s", "+".join(s.id for s in unit), scene.render.spp,
+                             time.perf_counter() - t0)
             n_done += 1
     except KeyboardInterrupt:
         ds.write_manifest(complete=False)

@@ -39,7 +39,7 @@ def test_resolved_scene_fills_defaults(sphere_scene, write_scene):
     data = cfg.scene_to_data(cfg.load_scene(write_scene(sphere_scene)))
     assert data["objects"][0]["material"] == {"type": "plaster", "albedo": 0.8}
     assert data["objects"][2]["amplitude"] == 0.02  # half the period, as the study's article
-    assert data["render"] == {"spp": 16, "max_depth": 3, "seed": 0, "sampler": "ldsampler"}
+    assert data["render"] == {"spp": 16, "max_depth": 3, "seed": 0, "sampler": "ldsampler", "pack_channels": True}
 
 
 def test_intrinsics_forms_agree(sphere_scene, write_scene):

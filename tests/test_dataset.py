@@ -151,6 +151,8 @@ def test_every_shipped_scene_renders(name, tmp_path):
     assert ds.manifest["complete"] and ds.verify() == []
     for shot in ds.shots:
         img = ds.image(shot["id"])
-        assert np.isfinite(img).all() and img.mean() > 0
+        black_reference = shot["projector"] is not None and shot["projector"]["frame"].endswith("_black") \
+            and not shot["lights"]
+        assert np.isfinite(img).all() and (img.mean() > 0 or black_reference)
     for cid in ds.cameras:
         assert (ds.truth(cid, "mask") > 0).mean() > 0.5  # the objects fill the view
