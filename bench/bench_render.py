@@ -80,11 +80,34 @@ def load_model(scene_file: Path, resolution_scale: float, spp: int | None):
     from generator.geometry import scene_geometry
     from generator.pipeline import apply_overrides
 
+    from generator.pipeline import _Patterns
+
     scene = apply_overrides(cfg.load_scene(scene_file), overrides_for(resolution_scale, spp))
     geometry = scene_geometry(scene, scene_file)
-    expanded = expand(scene)  # (cameras, shots), or (cameras, projectors, shots) with projectors
-    cameras, shots = expanded[0], expanded[-1]
+    patterns = _Patterns(scene, scene_file)
+    cameras, projectors, shots = expand(scene, patterns.frames)
+    _MODEL.update(patterns=patterns, projectors=projectors)
     return scene, geometry, cameras, shots
+
+
+_MODEL: dict = {}
+
+
+def scene_for(mi, dr, scene, geometry, shot, cache: dict):
+    """The Mitsuba scene of a shot's condition with its projector frame set, as the pipeline builds it."""
+    from generator.mitsuba_scene import build_scene, set_projector_texture
+    from generator.projector import projector_texture
+
+    texture = None
+    if shot.projector is not None:
+        p = next(p for p in scene.projectors if p.id == shot.projector)
+        texture = projector_texture(_MODEL["patterns"].image(shot), p.fill_factor)
+    if shot.condition not in cache:
+        proj = (shot.projector, _MODEL["projectors"][shot.projector], texture) if texture is not None else None
+        cache[shot.condition] = build_scene(mi, dr, scene, geometry, lights=list(shot.lights), projector=proj)
+    elif texture is not None:
+        set_projector_texture(mi, cache[shot.condition], shot.projector, texture)
+    return cache[shot.condition]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -102,21 +125,19 @@ def bare_child(args) -> int:
     t_import = time.time()
     from generator.mitsuba_scene import build_scene, load_sensor
 
-    if any(getattr(s, "projector", None) for s in shots):
-        raise SystemExit("bench_render: scenes with a projector are not mirrored by the bare render")
     # As the pipeline does: one Mitsuba scene per lighting condition, one sensor per shot.
-    mi_scenes = {}
+    mi_scenes: dict = {}
     for shot in shots:
-        if shot.lights not in mi_scenes:
-            mi_scenes[shot.lights] = build_scene(mi, dr, scene, geometry, lights=list(shot.lights))
+        scene_for(mi, dr, scene, geometry, shot, mi_scenes)
     sensors = [load_sensor(mi, dr, cameras[s.camera], scene.render.spp, scene.render.sampler) for s in shots]
     t_build = time.time()
 
     renders: list[float] = []
     images: list[np.ndarray] = []
     for shot, sensor in zip(shots, sensors):
+        mi_scene = scene_for(mi, dr, scene, geometry, shot, mi_scenes)  # sets the frame; not timed
         t0 = time.perf_counter()
-        image = mi.render(mi_scenes[shot.lights], sensor=sensor, spp=scene.render.spp,
+        image = mi.render(mi_scene, sensor=sensor, spp=scene.render.spp,
                           seed=shot.seed(scene.render.seed))
         rgb = np.array(image, dtype=np.float32)[..., :3]
         renders.append(time.perf_counter() - t0)
@@ -349,7 +370,7 @@ def sampler_study(args) -> dict:
     scene, geometry, cameras, shots = load_model(Path(args.scene), scale, None)
     mi, dr, _ = backend.mitsuba("auto")
     shot = shots[len(shots) // 2]
-    mi_scene = build_scene(mi, dr, scene, geometry, lights=list(shot.lights))
+    mi_scene = scene_for(mi, dr, scene, geometry, shot, {})
     cam = cameras[shot.camera]
 
     def sensor(spp: int, sampler: str):

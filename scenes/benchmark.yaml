@@ -2,7 +2,11 @@
 # White plaster objects mixing curved and piecewise-planar surfaces, with moderate occlusions,
 # on a plaster table, seen by the benchmark's camera (1360×904, principal distance 2909.1 px,
 # principal point (748.4, 408.7)) from three robot-arm stations about 1.45 m away.
-# Later issues add the texture projector, the reference spheres and the acquisition blocks.
+# The benchmark's 1024×768 LCD projector stands beside the stations and projects the texture-
+# photogrammetry study's speckle; as in the study it is the primary light of the textured
+# shots (the room's ambient light stays on). A second shot per station is lit by the key light
+# with the projector off. Shot ids: <station>__speckle_jennings and <station>__lit.
+# Later issues add the reference spheres and the acquisition blocks (rail, triplets, ...).
 name: benchmark
 description: ISPRS-like plaster table, three stations of the benchmark camera
 objects:
@@ -18,6 +22,12 @@ objects:
 lights:
   - {id: key, type: point, position: [0.6, -0.8, 1.6], intensity: 8.0}
   - {id: ambient, type: ambient, radiance: 0.05}
+projectors:
+  - id: lcd
+    intrinsics: {width: 1024, height: 768, fx: 1950.0, fy: 1950.0, cx: 511.5, cy: 383.5}
+    pose: {position: [0.35, -1.1, 1.05], look_at: [0.0, 0.02, 0.05]}
+    pattern: speckle_jennings
+    brightness: 3.0
 cameras:
   - id: station_left
     intrinsics: {preset: isprs_benchmark}
@@ -28,4 +38,7 @@ cameras:
   - id: station_right
     intrinsics: {preset: isprs_benchmark}
     pose: {position: [0.25, -1.18, 0.85], look_at: [0.0, 0.02, 0.05]}
+shots:
+  - {id: texture, projector: lcd, lights: [ambient]}
+  - {id: lit, lights: [key, ambient]}
 render: {spp: 64, max_depth: 3, seed: 0}
