@@ -30,7 +30,9 @@ class Frame:
     bit: int | None = None
     axis: str | None = None
     inverse: bool = False
-    monochrome: bool = True
+    kind: str = "texture"
+    # Generator extras a decoder needs (bits, stripe_px, n, step ...), as sorted (key, value) pairs.
+    info: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -59,8 +61,8 @@ class Shot:
         projector = None
         if self.projector is not None and self.frame is not None:
             f = self.frame
-            projector = {"id": self.projector, "pattern": f.name, "frame": f.id, "index": f.index, "bit": f.bit,
-                         "axis": f.axis, "inverse": f.inverse}
+            projector = {**dict(f.info), "id": self.projector, "pattern": f.name, "frame": f.id, "index": f.index,
+                         "bit": f.bit, "axis": f.axis, "inverse": f.inverse, "kind": f.kind}
         return {"id": self.id, "camera": self.camera, "block": self.block, "lights": list(self.lights),
                 "projector": projector, "focus_distance": None,
                 "images": {"exr": f"images/{self.id}.exr", "png": f"images/{self.id}.png"}}

@@ -61,6 +61,8 @@ class Dataset:
         ch = io.read_exr(path)
         if layer in _VECTOR_LAYERS:
             return np.stack([ch["X"], ch["Y"], ch["Z"]], axis=-1)
+        if set(ch) == {"u", "v"}:  # projector_<id>_uv: (H, W, 2) projector pixels, NaN = not lit
+            return np.stack([ch["u"], ch["v"]], axis=-1)
         (only,) = ch.values()
         return only
 

@@ -128,9 +128,9 @@ class _Dataset:
                 return False
         return True
 
-    def record(self, job_id: str, rels: list[str], **extra) -> None:
+    def record(self, job_id: str, rels: list[str], hashes: dict[str, str] | None = None, **extra) -> None:
         for rel in rels:
-            self.files[rel] = io.sha256_file(self.root / rel)
+            self.files[rel] = hashes[rel] if hashes else io.sha256_file(self.root / rel)
         self.jobs[job_id] = {"hash": self.job_hash(job_id), "files": sorted(rels), **extra}
         self.write_manifest(complete=False)
 
@@ -158,6 +158,109 @@ class _Dataset:
         }
         io.write_json(self.root / MANIFEST, manifest)
         return manifest
+
+
+def _truth_outputs(mi, dr, mi_scene, cam, n_objects, projectors, point_lights, layers) -> list[tuple]:
+    """Ray-cast the truth of one camera: [(relative path, writer, array)] (Mitsuba, main thread)."""
+    from .projector import projector_pixels
+    from .truth import cast_truth, visibility
+
+    maps = cast_truth(mi, dr, mi_scene, cam, n_objects)
+    out = [(layers[name], writer, maps[name]) for name, (_, writer) in TRUTH_LAYERS.items()]
+    lit_all = maps["mask"] > 0
+    for pid, proj in projectors.items():
+        uv = projector_pixels(proj, maps["position"])
+        seen = visibility(mi, dr, mi_scene, maps["position"], maps["normal_world"], proj.C)
+        lit = seen & np.isfinite(uv[..., 0])
+        uv[~lit] = np.nan
+        out.append((layers[f"projector_{pid}_uv"], io.write_exr, {"u": uv[..., 0], "v": uv[..., 1]}))
+        out.append((layers[f"shadow_{pid}"], io.write_png, np.where(lit, 255, 0).astype(np.uint8)))
+        lit_all &= lit
+    for lid, position in point_lights.items():
+        lit = visibility(mi, dr, mi_scene, maps["position"], maps["normal_world"], position)
+        out.append((layers[f"shadow_{lid}"], io.write_png, np.where(lit, 255, 0).astype(np.uint8)))
+        lit_all &= lit
+    if "noshadow" in layers:
+        out.append((layers["noshadow"], io.write_png, np.where(lit_all, 255, 0).astype(np.uint8)))
+    return out
+
+
+def _write_outputs(root: Path, outputs: list[tuple]) -> tuple[dict[str, str], dict]:
+    """Write [(relative path, writer, data)]; return ({path: sha256}, {}) (writer thread)."""
+    for rel, write, data in outputs:
+        write(root / rel, data)
+    return {rel: io.sha256_file(root / rel) for rel, _, _ in outputs}, {}
+
+
+def _write_unit(root: Path, unit, rgb: np.ndarray, scale: float | None) -> tuple[dict[str, str], dict]:
+    """Write a render unit's images (one shot per channel when packed); (hashes, exposures).
+
+    ``scale``: the exposure to use (a sequence keeps one); None: expose each image on its own.
+    """
+    from .sensor import deliver_png16
+
+    hashes, exposure = {}, {}
+    for k, shot in enumerate(unit):
+        image = rgb if len(unit) == 1 else np.repeat(rgb[..., k : k + 1], 3, axis=-1)
+        exr, png_path = f"images/{shot.id}.exr", f"images/{shot.id}.png"
+        io.write_exr_rgb(root / exr, image)
+        png, exposure[shot.id] = deliver_png16(image, scale)
+        io.write_png(root / png_path, png)
+        hashes[exr], hashes[png_path] = io.sha256_file(root / exr), io.sha256_file(root / png_path)
+    return hashes, exposure
+
+
+class _Writer:
+    """Writes, encodes and hashes job outputs on one background thread while the next job
+    renders (``mi.render`` releases the GIL), and records finished jobs in the manifest in
+    submission order, so the manifest never lists a file before it is complete on disk."""
+
+    MAX_PENDING = 2  # bounds the memory held by images waiting to be written
+
+    def __init__(self, ds: _Dataset):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.ds = ds
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plasterbench-writer")
+        self.pending: list[tuple] = []
+
+    def submit(self, job_id: str, fn, message: str, t0: float) -> None:
+        self.pending.append((job_id, self.pool.submit(fn), message, t0))
+        while len(self.pending) > self.MAX_PENDING:
+            self._record_first()
+
+    def _record_first(self) -> None:
+        job_id, future, message, t0 = self.pending.pop(0)
+        hashes, exposure = future.result()
+        self.ds.exposure.update(exposure)
+        self.ds.record(job_id, sorted(hashes), hashes)
+        log.info(message, time.perf_counter() - t0)
+
+    def drain(self, block: bool = False) -> None:
+        while self.pending and (block or self.pending[0][1].done()):
+            self._record_first()
+
+    def close(self) -> None:
+        try:
+            self.drain(block=True)
+        finally:
+            self.pool.shutdown(wait=True)
+
+
+def _warm_imports() -> None:
+    # colour-science takes ~0.5 s to import; do it on a spare core while Mitsuba starts.
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import colour  # noqa: F401
+
+
+def _plain(value):
+    """JSON-safe plain data (numpy scalars and tuples from pattern metadata)."""
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value.item() if type(value).__module__ == "numpy" else value
 
 
 def _unit_job(unit) -> str:
@@ -230,7 +333,8 @@ class _Patterns:
         return self.sequences[key]
 
     def frames(self, pid: str, pattern: str) -> list[Frame]:
-        return [Frame(id=f.id_suffix, name=f.name, index=f.index, bit=f.bit, axis=f.axis, inverse=f.inverse)
+        return [Frame(id=f.id_suffix, name=f.name, index=f.index, bit=f.bit, axis=f.axis, inverse=f.inverse,
+                      kind=f.kind, info=tuple(sorted((str(k), _plain(v)) for k, v in dict(f.info).items())))
                 for f in self.sequence(pid, pattern).frames]
 
     def image(self, shot: Shot) -> np.ndarray:
@@ -245,6 +349,9 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                    overrides: Overrides = Overrides(), force: bool = False) -> Path:
     """Render ``scene_file`` (default: scenes/benchmark.yaml) into a dataset folder; return it."""
     t_start = time.perf_counter()
+    import threading
+
+    threading.Thread(target=_warm_imports, daemon=True).start()
     scene_file = Path(scene_file) if scene_file else DEFAULT_SCENE
     scene = apply_overrides(cfg.load_scene(scene_file), overrides)
     geometry = scene_geometry(scene, scene_file)
@@ -268,10 +375,8 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
         static.add(rel)
 
     from .mitsuba_scene import build_scene, load_sensor, set_projector_texture
-    from .projector import projector_pixels, projector_texture
+    from .projector import projector_texture
     from .render import render_image
-    from .sensor import deliver_png16
-    from .truth import cast_truth, visibility
 
     scenes: dict[tuple, object] = {}
     current_texture: dict[tuple, tuple] = {}
@@ -315,6 +420,27 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     packed = {s.id: [t.id for t in u] for u in units if len(u) > 1 for s in u}
     ds.shots = [dict(s.manifest_entry(), seed=seeds[s.id], **({"packed_with": packed[s.id]} if s.id in packed else {}))
                 for s in shots]
+    sequence_of = {s.id: (s.camera, s.block, s.projector, s.pattern) for s in shots
+                   if s.projector is not None and len(patterns.sequence(s.projector, s.pattern)) > 1}
+
+    def sequence_exposure(unit, rgb) -> float | None:
+        """One exposure per camera and projector sequence, as a real capture keeps (so a frame
+        and its inverse compare in the PNGs too): set by the sequence's first rendered unit."""
+        from .sensor import exposure_scale
+
+        key = sequence_of.get(unit[0].id)
+        if key is None:
+            return None
+        for sid, other in sequence_of.items():
+            if other == key and sid in ds.exposure:
+                return ds.exposure[sid]
+        scale = exposure_scale(rgb)
+        ds.exposure[unit[0].id] = scale  # seen by the next unit even before this one is written
+        return scale
+
+    job_of = {s.id: _unit_job(u) for u in units for s in u}
+    ds.exposure = {sid: v for sid, v in ds.exposure.items() if sid in job_of and ds.done(job_of[sid])}
+    writer = _Writer(ds)
     n_done = 0
     try:
         for kind, item in jobs:
@@ -331,28 +457,10 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                     layers["noshadow"] = f"truth/{cam.id}/noshadow.png"
                 ds.truth[cam.id] = layers
                 if not ds.done(job_id):
-                    mi_scene = mitsuba_scene_for(None)
-                    maps = cast_truth(mi, dr, mi_scene, cam, len(scene.objects))
-                    for name, (_, writer) in TRUTH_LAYERS.items():
-                        writer(root / layers[name], maps[name])
-                    lit_all = maps["mask"] > 0
-                    sources = dict(point_lights)
-                    for pid, proj in projectors.items():
-                        uv = projector_pixels(proj, maps["position"])
-                        seen = visibility(mi, dr, mi_scene, maps["position"], maps["normal_world"], proj.C)
-                        lit = seen & np.isfinite(uv[..., 0])
-                        uv[~lit] = np.nan
-                        io.write_exr(root / layers[f"projector_{pid}_uv"], {"u": uv[..., 0], "v": uv[..., 1]})
-                        io.write_png(root / layers[f"shadow_{pid}"], np.where(lit, 255, 0).astype(np.uint8))
-                        lit_all &= lit
-                    for lid, position in sources.items():
-                        lit = visibility(mi, dr, mi_scene, maps["position"], maps["normal_world"], position)
-                        io.write_png(root / layers[f"shadow_{lid}"], np.where(lit, 255, 0).astype(np.uint8))
-                        lit_all &= lit
-                    if "noshadow" in layers:
-                        io.write_png(root / layers["noshadow"], np.where(lit_all, 255, 0).astype(np.uint8))
-                    ds.record(job_id, list(layers.values()))
-                    log.info("truth %s: %d×%d px in %.2f s", cam.id, cam.width, cam.height, time.perf_counter() - t0)
+                    outputs = _truth_outputs(mi, dr, mitsuba_scene_for(None), cam, len(scene.objects), projectors,
+                                             point_lights, layers)
+                    writer.submit(job_id, lambda outputs=outputs: _write_outputs(root, outputs),
+                                  f"truth {cam.id}: {cam.width}×{cam.height} px in %.2f s", t0)
             else:
                 unit: tuple[Shot, ...] = item
                 job_id = _unit_job(unit)
@@ -361,22 +469,19 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                     first = unit[0]
                     sensor = load_sensor(mi, dr, cameras[first.camera], scene.render.spp, scene.render.sampler)
                     rgb = render_image(mi, mi_scene, sensor, scene.render.spp, seeds[first.id])
-                    written = []
-                    for k, shot in enumerate(unit):
-                        image = rgb if len(unit) == 1 else np.repeat(rgb[..., k : k + 1], 3, axis=-1)
-                        images = {"exr": f"images/{shot.id}.exr", "png": f"images/{shot.id}.png"}
-                        io.write_exr_rgb(root / images["exr"], image)
-                        png, scale = deliver_png16(image)
-                        io.write_png(root / images["png"], png)
-                        ds.exposure[shot.id] = scale
-                        written += images.values()
-                    ds.record(job_id, written)
-                    log.info("shot %s: %d spp in %.2f s", "+".join(s.id for s in unit), scene.render.spp,
-                             time.perf_counter() - t0)
+                    scale = sequence_exposure(unit, rgb)
+                    writer.submit(job_id, lambda unit=unit, rgb=rgb, scale=scale: _write_unit(root, unit, rgb, scale),
+                                  f"shot {'+'.join(s.id for s in unit)}: {scene.render.spp} spp in %.2f s", t0)
+            writer.drain()
             n_done += 1
+        writer.close()
     except KeyboardInterrupt:
+        writer.close()
         ds.write_manifest(complete=False)
         raise Interrupted(n_done, len(jobs), root) from None
+    except BaseException:
+        writer.close()
+        raise
     ds.write_manifest(complete=True)
     log.info("dataset %s: %d jobs in %.1f s (variant %s)", root, len(jobs), time.perf_counter() - t_start, chosen)
     return root

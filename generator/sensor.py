@@ -32,9 +32,13 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     return np.asarray(colour.cctf_encoding(linear, function="sRGB"))
 
 
-def deliver_png16(rgb: np.ndarray) -> tuple[np.ndarray, float]:
-    """(H, W, 3) float32 linear radiance → ((H, W, 3) uint16 sRGB image, exposure scale used)."""
-    scale = exposure_scale(rgb)
+def deliver_png16(rgb: np.ndarray, scale: float | None = None) -> tuple[np.ndarray, float]:
+    """(H, W, 3) float32 linear radiance → ((H, W, 3) uint16 sRGB image, exposure scale used).
+
+    ``scale`` None: the image's own exposure (:func:`exposure_scale`).
+    """
+    if scale is None:
+        scale = exposure_scale(rgb)
     exposed = np.clip(rgb.astype(np.float64) * scale, 0.0, 1.0)
     encoded = srgb_encode(exposed)
     return np.round(encoded * 65535.0).astype(np.uint16), scale

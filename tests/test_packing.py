@@ -49,6 +49,9 @@ def test_packed_equals_separate(tmp_path, mitsuba):
         a, b = packed.image(sid), separate.image(sid)
         assert np.array_equal(a, b), sid  # bit for bit
         assert packed.shot(sid)["seed"] == separate.shot(sid)["seed"]
+    exposures = {packed.manifest["exposure"][sid] for sid in shots}
+    assert len(exposures) == 1  # one exposure for the whole sequence, as a real capture
+    assert packed.shot(shots[3])["projector"]["kind"] == "gray"
     white = packed.image(shots[-2])
     assert white.mean() > 10 * packed.image(shots[-1]).mean()  # the white reference is lit, black is not
 
