@@ -101,3 +101,37 @@ def test_shadow_truth_agrees_with_the_key_light_render(projected):
     assert (key[shadowed] < 0.2 * direct[shadowed]).all()  # shadowed: only light bounced off the ball
     noshadow = projected.truth("cam", "noshadow")
     assert ((noshadow == 255) <= ((shadow == 255) & (projected.truth("cam", "shadow_lcd") == 255))).all()
+
+
+def test_lcd_fill_factor_darkens_by_the_emitting_area(tmp_path, mitsuba):
+    """fill_factor 0.5 → 6 of 8 sub-texels per axis emit (36/64 of the area): the plane gets that
+    share of the light, and a camera finer than the LCD raster sees the dark grid."""
+    import yaml
+
+    from generator.projector import lit_subtexels
+
+    io.write_exr_rgb(tmp_path / "white.exr", np.ones((PH, PW, 3), np.float32))
+    means = {}
+    for fill in (1.0, 0.5):
+        data = _scene({"white": "white.exr"})
+        data["objects"] = data["objects"][:1]
+        data["projectors"][0]["fill_factor"] = fill
+        data["projectors"][0]["pose"] = {"position": [0.0, 0.0, 1.0], "look_at": [0, 0, 0], "up": [0, 1, 0]}
+        data["cameras"][0]["pose"] = {"position": [0.0, 0.0, 1.0], "look_at": [0, 0, 0], "up": [0, 1, 0]}
+        data["cameras"][0]["intrinsics"] = {"width": 160, "height": 120, "fx": 960.0, "fy": 960.0,
+                                            "cx": 79.5, "cy": 59.5}  # ~14 camera px per LCD pixel
+        data["shots"] = data["shots"][:1]
+        data["render"] = {"spp": 16, "max_depth": 2, "seed": 0}
+        path = tmp_path / f"fill{fill}.yaml"
+        path.write_text(yaml.safe_dump(data))
+        ds = dataset.load(render_dataset(path, tmp_path / f"out{fill}"))
+        img = ds.image("cam__white")[..., 0].astype(np.float64)
+        means[fill] = img.mean()
+        if fill < 1:
+            assert img.std() / img.mean() > 0.3  # the raster is resolved: dark lines between pixels
+        else:
+            assert img.std() / img.mean() < 0.05
+    expected = (lit_subtexels(0.5) / 8) ** 2
+    assert expected == 36 / 64
+    # the view holds about 10 × 7 LCD cells; its cut edge cells move the mean by up to ~2 %
+    assert abs(means[0.5] / means[1.0] - expected) < 0.03 * expected
