@@ -11,6 +11,7 @@ A Shot is one image: a camera × a lighting condition × a projector pattern fra
 
 from __future__ import annotations
 
+import re
 import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -68,6 +69,8 @@ class Shot:
                 "images": {"exr": f"images/{self.id}.exr", "png": f"images/{self.id}.png"}}
 
 
+_SAFE_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,199}$")
+
 FramesOf = Callable[[str, str], Sequence[Frame]]  # (projector id, pattern) → frames
 
 
@@ -112,6 +115,9 @@ def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
                                       projector=projector.id, pattern=pattern, frame=f))
     seen: dict[str, Shot] = {}
     for s in shots:
+        if not _SAFE_ID.match(s.id):  # shot ids become file names: images/<id>.exr
+            raise UserError(f"shot id {s.id!r} (from pattern {s.pattern!r}) is not a safe file name: use letters, "
+                            "digits, '_', '-', '.' in pattern and image file names", path="shots")
         if s.id in seen:
             raise UserError(f"two shots get the id {s.id!r} (groups {seen[s.id].block!r} and {s.block!r}): "
                             "give the groups different patterns or cameras", path="shots")

@@ -315,6 +315,7 @@ class _Patterns:
 
     def __init__(self, scene: cfg.Scene, scene_file: Path):
         self.scene = scene
+        self.scene_file = str(scene_file)
         self.base_dir = Path(scene_file).resolve().parent
         self.sequences: dict[tuple[str, str], object] = {}
 
@@ -329,7 +330,8 @@ class _Patterns:
                 self.sequences[key] = load_pattern(pattern, resolution=(intr.width, intr.height),
                                                    base_dir=self.base_dir)
             except UserError as exc:
-                raise UserError(exc.message, file=exc.file, path=exc.path or f"projectors[{i}].pattern") from None
+                raise UserError(exc.message, file=exc.file or self.scene_file,
+                                path=exc.path or f"projectors[{i}].pattern") from None
         return self.sequences[key]
 
     def frames(self, pid: str, pattern: str) -> list[Frame]:
@@ -356,7 +358,7 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     scene = apply_overrides(cfg.load_scene(scene_file), overrides)
     geometry = scene_geometry(scene, scene_file)
     patterns = _Patterns(scene, scene_file)
-    cameras, projectors, shots = expand(scene, patterns.frames)
+    cameras, projectors, shots = _expand(scene, scene_file, patterns)
     root = Path(out) if out else default_output(scene)
     resolved_yaml = cfg.dump_scene_yaml(scene)
     scene_sha = _sha256(resolved_yaml.encode())
@@ -498,7 +500,16 @@ def validate(scene_file: str | Path) -> cfg.Scene:
     """Load, validate and build the geometry of a scene (no rendering); return the model."""
     scene = cfg.load_scene(scene_file)
     scene_geometry(scene, scene_file)
+    _expand(scene, scene_file, _Patterns(scene, Path(scene_file)))  # patterns exist, shot ids are safe
     return scene
+
+
+def _expand(scene: cfg.Scene, scene_file, patterns: _Patterns):
+    """acquisition.expand with errors located in the scene file."""
+    try:
+        return expand(scene, patterns.frames)
+    except UserError as exc:
+        raise UserError(exc.message, file=exc.file or str(scene_file), path=exc.path) from None
 
 
 def summary(scene: cfg.Scene) -> str:

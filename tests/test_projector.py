@@ -135,3 +135,21 @@ def test_lcd_fill_factor_darkens_by_the_emitting_area(tmp_path, mitsuba):
     assert expected == 36 / 64
     # the view holds about 10 × 7 LCD cells; its cut edge cells move the mean by up to ~2 %
     assert abs(means[0.5] / means[1.0] - expected) < 0.03 * expected
+
+
+def test_unsafe_shot_ids_and_unknown_patterns_are_user_errors(tmp_path, capsys):
+    import yaml
+
+    from generator import cli
+
+    io.write_exr_rgb(tmp_path / "my pattern.exr", np.ones((PH, PW, 3), np.float32))
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(_scene({"odd": "my pattern.exr"})))
+    assert cli.main(["render", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert f"{path}: shots: shot id 'cam__my pattern'" in capsys.readouterr().err
+    path.write_text(yaml.safe_dump(_scene({"typo": "speckle_jenings"})))
+    assert cli.main(["render", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: projectors[0].pattern: unknown pattern 'speckle_jenings' (did you mean 'speckle_jennings'?)" \
+        in err and "Traceback" not in err
+    assert cli.main(["validate", str(path)]) == 2  # validate loads the patterns too
