@@ -121,7 +121,7 @@ def encode_png(image: np.ndarray) -> bytes:
         raise TypeError(f"PNG needs uint8 or uint16, got {image.dtype}")
     if image.ndim == 3:
         image = image[..., ::-1]  # OpenCV stores BGR
-    ok, buf = cv2.imencode(".png", np.ascontiguousarray(image), [cv2.IMWRITE_PNG_COMPRESSION, 3])
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(image), [cv2.IMWRITE_PNG_COMPRESSION, 1])
     if not ok:  # pragma: no cover - OpenCV refuses only invalid arrays
         raise OSError("PNG encoding failed")
     return buf.tobytes()
