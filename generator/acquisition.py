@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import re
 import zlib
+
+import numpy as np
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -47,6 +49,8 @@ class Shot:
     projector: str | None = None
     pattern: str | None = None
     frame: Frame | None = None
+    # Object ids in view (a turntable's objects); None: every object of the scene.
+    objects: tuple[str, ...] | None = None
     extra: dict = field(default_factory=dict, compare=False, hash=False)
 
     def seed(self, base_seed: int) -> int:
@@ -55,8 +59,8 @@ class Shot:
 
     @property
     def condition(self) -> tuple:
-        """What the Mitsuba scene depends on: the lights on and the projector on."""
-        return (self.lights, self.projector)
+        """What the Mitsuba scene depends on: the lights on, the projector on, the objects in view."""
+        return (self.lights, self.projector, self.objects)
 
     def manifest_entry(self) -> dict:
         projector = None
@@ -74,6 +78,53 @@ _SAFE_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,199}$")
 FramesOf = Callable[[str, str], Sequence[Frame]]  # (projector id, pattern) → frames
 
 
+def _rotation(axis, degrees: float) -> np.ndarray:
+    """(3, 3) rotation by ``degrees`` about unit ``axis`` (right-hand rule), Rodrigues' formula."""
+    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    a = np.radians(degrees)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * K @ K
+
+
+def _look_at(C: np.ndarray, target, up) -> np.ndarray:
+    return cfg.Pose(position=tuple(C), look_at=tuple(target), up=tuple(up)).world_to_camera()[0]
+
+
+def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
+    """The cameras of an acquisition block, by id, in their order."""
+    intr = block.intrinsics.explicit()
+    K = intr.matrix
+
+    def cam(cid: str, R: np.ndarray, C: np.ndarray) -> tuple[str, PinholeCamera]:
+        return cid, PinholeCamera(cid, intr.width, intr.height, K, np.asarray(R, float), np.asarray(C, float))
+
+    out: list[tuple[str, PinholeCamera]] = []
+    if isinstance(block, cfg.StationsBlock):
+        out = [cam(f"{block.id}_{i:02d}", *p.world_to_camera()) for i, p in enumerate(block.poses)]
+    elif isinstance(block, cfg.LinearBlock):
+        R, C = block.start.world_to_camera()
+        d = np.asarray(block.direction, float) if block.direction is not None else R[0]
+        d = d / np.linalg.norm(d)
+        out = [cam(f"{block.id}_{i:02d}", R, C + i * block.step * d) for i in range(block.count)]
+    elif isinstance(block, cfg.TripletBlock):
+        R, C = block.center.world_to_camera()
+        b_h, b_v = block.baselines
+        centres = {"left": C - b_h * R[0], "center": C, "top": C - b_v * R[1]}  # y is image-down
+        up = block.center.up if block.center.up is not None else (0.0, 0.0, 1.0)
+        for name, Ci in centres.items():
+            Ri = _look_at(Ci, block.center.look_at, up) if block.convergent else R
+            out.append(cam(f"{block.id}_{name}", Ri, Ci))
+    elif isinstance(block, cfg.TurntableBlock):
+        R, C = block.camera.world_to_camera()
+        a = np.asarray(block.axis_point, float)
+        for k in range(block.steps):
+            Q = _rotation(block.axis, k * block.step_deg)  # the objects' rotation at step k
+            out.append(cam(f"{block.id}_{k:02d}", R @ Q, a + Q.T @ (C - a)))
+    elif isinstance(block, cfg.PhotometricBlock):
+        out = [cam(f"{block.id}_cam", *block.pose.world_to_camera())]
+    return dict(out)
+
+
 def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
            ) -> tuple[dict[str, PinholeCamera], dict[str, PinholeCamera], list[Shot]]:
     """Cameras by id, projectors by id (calibrated like cameras) and the shots, in a stable order.
@@ -83,6 +134,7 @@ def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
     cameras = {c.id: PinholeCamera.from_config(c) for c in scene.cameras}
     projectors = {p.id: PinholeCamera.from_config(p) for p in scene.projectors}
     all_lights = tuple(light.id for light in scene.lights)
+    ambient = tuple(light.id for light in scene.lights if isinstance(light, cfg.AmbientLight))
     shots: list[Shot] = []
 
     def frames(pid: str, pattern: str) -> Sequence[Frame]:
@@ -90,29 +142,51 @@ def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
             raise UserError("projector patterns need a pattern loader")  # a caller bug, not user input
         return frames_of(pid, pattern)
 
-    if scene.shots is None:
-        projector = scene.projectors[0] if scene.projectors else None
-        for c in scene.cameras:
-            if projector is None:
-                shots.append(Shot(id=c.id, camera=c.id, block="cameras", lights=all_lights))
-                continue
-            fs = frames(projector.id, projector.pattern)
-            for f in fs:
-                sid = c.id if len(fs) == 1 else f"{c.id}__{f.id}"
-                shots.append(Shot(id=sid, camera=c.id, block="cameras", lights=all_lights, projector=projector.id,
-                                  pattern=projector.pattern, frame=f))
-    else:
-        for group in scene.shots:
-            lights = all_lights if group.lights is None else tuple(group.lights)
-            for cid in group.cameras or tuple(cameras):
+    def add(cam_ids, groups, block: str, default_lights, default_projector, objects=None) -> None:
+        if groups is None:
+            for cid in cam_ids:
+                if default_projector is None:
+                    shots.append(Shot(id=cid, camera=cid, block=block, lights=default_lights, objects=objects))
+                    continue
+                fs = frames(default_projector.id, default_projector.pattern)
+                for f in fs:
+                    shots.append(Shot(id=cid if len(fs) == 1 else f"{cid}__{f.id}", camera=cid, block=block,
+                                      lights=default_lights, projector=default_projector.id,
+                                      pattern=default_projector.pattern, frame=f, objects=objects))
+            return
+        for group in groups:
+            lights = default_lights if group.lights is None else tuple(group.lights)
+            for cid in group.cameras or cam_ids:
                 if group.projector is None:
-                    shots.append(Shot(id=f"{cid}__{group.id}", camera=cid, block=group.id, lights=lights))
+                    shots.append(Shot(id=f"{cid}__{group.id}", camera=cid, block=block if block != "cameras"
+                                      else group.id, lights=lights, objects=objects))
                     continue
                 projector = next(p for p in scene.projectors if p.id == group.projector)
-                pattern = group.pattern or projector.pattern
-                for f in frames(projector.id, pattern):
-                    shots.append(Shot(id=f"{cid}__{f.id}", camera=cid, block=group.id, lights=lights,
-                                      projector=projector.id, pattern=pattern, frame=f))
+                for pattern in group.patterns or (group.pattern or projector.pattern,):
+                    for f in frames(projector.id, pattern):
+                        shots.append(Shot(id=f"{cid}__{f.id}", camera=cid, block=block if block != "cameras"
+                                          else group.id, lights=lights, projector=projector.id, pattern=pattern,
+                                          frame=f, objects=objects))
+
+    first_projector = scene.projectors[0] if scene.projectors else None
+    add(tuple(cameras), scene.shots, "cameras", all_lights, first_projector)
+    for b, block in enumerate(scene.acquisition):
+        new = block_cameras(block)
+        for cid in new:
+            if cid in cameras:
+                raise UserError(f"camera id {cid!r} of block {block.id!r} is already taken", path=f"acquisition[{b}]")
+        cameras.update(new)
+        if isinstance(block, cfg.PhotometricBlock):
+            (cid,) = new
+            point = block.lights or tuple(light.id for light in scene.lights if isinstance(light, cfg.PointLight))
+            for lid in point:
+                shots.append(Shot(id=f"{cid}__{lid}", camera=cid, block=block.id, lights=(lid, *block.ambient)))
+        elif isinstance(block, cfg.TurntableBlock):
+            projector = first_projector if block.projector_follows else None
+            objects = tuple(block.objects) if block.objects is not None else None
+            add(tuple(new), block.shots, block.id, ambient, projector, objects)
+        else:
+            add(tuple(new), block.shots, block.id, all_lights, first_projector)
     seen: dict[str, Shot] = {}
     for s in shots:
         if not _SAFE_ID.match(s.id):  # shot ids become file names: images/<id>.exr

@@ -588,13 +588,144 @@ class ShotConfig:
     projector: str | None = None
     # Overrides the projector's pattern for this group.
     pattern: str | None = None
-    # Camera ids; omitted: every camera.
+    # Several patterns one after the other (e.g. the 23 textures of a stereo sequence).
+    patterns: tuple[str, ...] | None = None
+    # Camera ids; omitted: every camera (of the scene's `cameras`, or of the block).
     cameras: tuple[str, ...] | None = None
 
     def _check(self, fail) -> None:
         _check_id(fail, self.id)
-        if self.pattern is not None and self.projector is None:
-            fail("pattern", "a pattern needs a projector: add projector: <id>")
+        if (self.pattern is not None or self.patterns is not None) and self.projector is None:
+            fail("pattern" if self.pattern is not None else "patterns",
+                 "a pattern needs a projector: add projector: <id>")
+        if self.pattern is not None and self.patterns is not None:
+            fail("patterns", "give pattern or patterns, not both")
+        if self.patterns is not None and not self.patterns:
+            fail("patterns", "expected at least one pattern name")
+
+
+# --------------------------------------------------------------------------------------------
+# Acquisition blocks: camera networks that expand into cameras and shots
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Block:
+    # Block id; its cameras are named <id>_<nn> (or <id>_left / _center / _top for a triplet).
+    id: str
+    intrinsics: Intrinsics
+    # Lighting conditions of the block's shots (ids <camera>__<frame or group id>); omitted:
+    # every light and the first projector on, as for the scene's own cameras.
+    shots: tuple[ShotConfig, ...] | None = None
+    # Write the table of all camera pairs (camera angle, base-to-height ratios) of the block.
+    pairs: bool = False
+
+    def _check(self, fail) -> None:
+        _check_id(fail, self.id)
+        for i, shot in enumerate(self.shots or ()):
+            if shot.cameras is not None:
+                fail(f"shots[{i}].cameras", "a block's shots apply to all its cameras; leave cameras out")
+
+
+@dataclass(frozen=True, kw_only=True)
+class StationsBlock(_Block):
+    """An explicit list of poses: the robot arm's stations."""
+
+    type: Literal["stations"]
+    poses: tuple[Pose, ...]
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        if not self.poses:
+            fail("poses", "expected at least one pose")
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinearBlock(_Block):
+    """``count`` stations on a line, ``step`` metres apart, all with the orientation of ``start``."""
+
+    type: Literal["linear"]
+    start: Pose
+    step: float
+    count: int = 11
+    # Direction of travel (world); omitted: the first camera's x axis (image right).
+    direction: Vec3 | None = None
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _positive(fail, "step", self.step)
+        if not 1 <= self.count <= 10000:
+            fail("count", f"must be within 1..10000, got {self.count}")
+        if self.direction is not None:
+            _nonzero(fail, "direction", self.direction)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TripletBlock(_Block):
+    """A stereo triplet: left, center and top cameras; ``baselines`` = (left–center, center–top).
+
+    The left camera stands ``baselines[0]`` along −x of the center camera, the top camera
+    ``baselines[1]`` along −y (image up). Convergent: all three look at ``center.look_at``.
+    Rectified pairs (left, center) and (center, top) are written with disparity truth.
+    """
+
+    type: Literal["triplet"]
+    center: Pose
+    baselines: Vec2 = (0.10, 0.10)
+    convergent: bool = True
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        if any(not b > 0 for b in self.baselines):
+            fail("baselines", f"both baselines must be > 0, got {list(self.baselines)}")
+        if self.convergent and self.center.look_at is None:
+            fail("center", "a convergent triplet needs center given as position + look_at")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TurntableBlock(_Block):
+    """The objects turn on a turntable in ``steps`` steps of ``step_deg`` before a fixed camera.
+
+    Rendered as the equivalent camera orbit (exact when all light turns with the objects or
+    is ambient): camera k has R_k = R·Q_k, C_k = a + Q_kᵀ(C − a), Q_k the rotation by k·step
+    about ``axis`` through ``axis_point``.
+    """
+
+    type: Literal["turntable"]
+    camera: Pose
+    axis_point: Vec3 = (0.0, 0.0, 0.0)
+    axis: Vec3 = (0.0, 0.0, 1.0)
+    steps: int = 40
+    step_deg: float = 9.0
+    # Object ids on the turntable; only they are in the turntable's images. Omitted: all.
+    objects: tuple[str, ...] | None = None
+    # The projector turns with the objects (texture on the turntable, as the benchmark wished).
+    projector_follows: bool = False
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _nonzero(fail, "axis", self.axis)
+        if not 1 <= self.steps <= 3600:
+            fail("steps", f"must be within 1..3600, got {self.steps}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PhotometricBlock(_Block):
+    """One image per point light from one camera, projector off (photometric stereo)."""
+
+    type: Literal["photometric"]
+    pose: Pose
+    # Point-light ids, one image each; omitted: every point light of the scene.
+    lights: tuple[str, ...] | None = None
+    # Ambient light ids kept on in every image (default none: pure point-light images).
+    ambient: tuple[str, ...] = ()
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        if self.shots is not None:
+            fail("shots", "a photometric block makes one shot per light; leave shots out")
+
+
+Block = StationsBlock | LinearBlock | TripletBlock | TurntableBlock | PhotometricBlock
 
 
 # --------------------------------------------------------------------------------------------
@@ -641,7 +772,9 @@ class Scene:
     objects: tuple[Object, ...]
     lights: tuple[Light, ...] = ()
     projectors: tuple[ProjectorConfig, ...] = ()
-    cameras: tuple[CameraConfig, ...]
+    cameras: tuple[CameraConfig, ...] = ()
+    # Camera networks (robot stations, rail, triplets, turntable, photometric set ...).
+    acquisition: tuple[Block, ...] = ()
     # Lighting conditions to render; omitted: one shot per camera with every light and
     # projector on (shot id = camera id).
     shots: tuple[ShotConfig, ...] | None = None
@@ -654,9 +787,9 @@ class Scene:
             fail("name", f"expected letters, digits, '_', '-', '.' (max 64), got {self.name!r}")
         if not self.objects:
             fail("objects", "a scene needs at least one object")
-        if not self.cameras:
-            fail("cameras", "a scene needs at least one camera")
-        for key in ("objects", "lights", "projectors", "cameras", "shots"):
+        if not self.cameras and not self.acquisition:
+            fail("cameras", "a scene needs at least one camera (in cameras or an acquisition block)")
+        for key in ("objects", "lights", "projectors", "cameras", "shots", "acquisition"):
             seen: dict[str, int] = {}
             for i, item in enumerate(getattr(self, key) or ()):
                 if item.id in seen:
@@ -665,17 +798,47 @@ class Scene:
         lights = {light.id for light in self.lights}
         projectors = {p.id for p in self.projectors}
         cameras = {c.id for c in self.cameras}
-        for i, shot in enumerate(self.shots or ()):
+        groups = [(f"shots[{i}]", shot) for i, shot in enumerate(self.shots or ())]
+        groups += [(f"acquisition[{b}].shots[{i}]", shot) for b, block in enumerate(self.acquisition)
+                   for i, shot in enumerate(block.shots or ())]
+        for where, shot in groups:
             for j, lid in enumerate(shot.lights or ()):
                 if lid not in lights:
-                    fail(f"shots[{i}].lights[{j}]", f"no light {lid!r}{did_you_mean(lid, lights)}; lights: "
+                    fail(f"{where}.lights[{j}]", f"no light {lid!r}{did_you_mean(lid, lights)}; lights: "
                          f"{', '.join(sorted(lights)) or 'none'}")
             if shot.projector is not None and shot.projector not in projectors:
-                fail(f"shots[{i}].projector", f"no projector {shot.projector!r}{did_you_mean(shot.projector, projectors)}"
+                fail(f"{where}.projector", f"no projector {shot.projector!r}{did_you_mean(shot.projector, projectors)}"
                      f"; projectors: {', '.join(sorted(projectors)) or 'none'}")
             for j, cid in enumerate(shot.cameras or ()):
                 if cid not in cameras:
-                    fail(f"shots[{i}].cameras[{j}]", f"no camera {cid!r}{did_you_mean(cid, cameras)}")
+                    fail(f"{where}.cameras[{j}]", f"no camera {cid!r}{did_you_mean(cid, cameras)}")
+        objects = {o.id: o for o in self.objects}
+        point_lights = {light.id for light in self.lights if isinstance(light, PointLight)}
+        ambient = {light.id for light in self.lights if isinstance(light, AmbientLight)}
+        for b, block in enumerate(self.acquisition):
+            where = f"acquisition[{b}]"
+            if isinstance(block, TurntableBlock):
+                for j, oid in enumerate(block.objects or ()):
+                    if oid not in objects:
+                        fail(f"{where}.objects[{j}]", f"no object {oid!r}{did_you_mean(oid, objects)}")
+                for i, shot in enumerate(block.shots or ()):
+                    moving = [lid for lid in (shot.lights if shot.lights is not None else point_lights)
+                              if lid in point_lights]
+                    if moving:
+                        fail(f"{where}.shots[{i}].lights", f"point lights {moving} do not turn with the objects: "
+                             "a turntable takes ambient light only (and a projector with projector_follows: true)")
+                    if shot.projector is not None and not block.projector_follows:
+                        fail(f"{where}.shots[{i}].projector", "a projector on the turntable needs "
+                             "projector_follows: true (it turns with the objects)")
+            if isinstance(block, PhotometricBlock):
+                for j, lid in enumerate(block.lights or ()):
+                    if lid not in point_lights:
+                        fail(f"{where}.lights[{j}]", f"no point light {lid!r}{did_you_mean(lid, point_lights)}")
+                for j, lid in enumerate(block.ambient):
+                    if lid not in ambient:
+                        fail(f"{where}.ambient[{j}]", f"no ambient light {lid!r}{did_you_mean(lid, ambient)}")
+                if not (block.lights or point_lights):
+                    fail(where, "a photometric block needs point lights in the scene")
 
 
 # --------------------------------------------------------------------------------------------
@@ -728,6 +891,8 @@ def scene_from_data(data: Any, file: str | None = None) -> Scene:
         raise UserError(exc.message, file=file, path=exc.path or None) from None
     cameras = tuple(replace(c, intrinsics=c.intrinsics.explicit()) for c in scene.cameras)
     projectors = tuple(replace(p, intrinsics=p.intrinsics.explicit()) for p in scene.projectors)
+    blocks = tuple(replace(b, intrinsics=b.intrinsics.explicit()) for b in scene.acquisition)
+    scene = replace(scene, acquisition=blocks)
     if file is not None:
         # Mesh files resolve against the scene file; the resolved scene (written into the
         # dataset folder) holds absolute paths so that it loads from anywhere.

@@ -195,13 +195,17 @@ def set_projector_texture(mi, mi_scene, projector_id: str, texture: np.ndarray, 
 
 
 def build_scene(mi, dr, scene: cfg.Scene, geometry: list[Geometry], lights: list[str] | None = None,
-                projector: tuple[str, PinholeCamera, np.ndarray] | None = None):
+                projector: tuple[str, PinholeCamera, np.ndarray] | None = None,
+                objects: tuple[str, ...] | None = None):
     """The Mitsuba scene of ``scene`` with the lights whose ids are in ``lights`` (all if None),
-    and ``projector`` = (id, calibrated projector, bordered texture) on, if given."""
+    ``projector`` = (id, calibrated projector, bordered texture) on, if given, and only the
+    objects whose ids are in ``objects`` (all if None; keys keep the scene's object index)."""
     register_pinhole_sensor(mi, dr)
     d: dict = {"type": "scene",
                "integrator": {"type": "path", "max_depth": scene.render.max_depth, "hide_emitters": False}}
     for i, (obj, geom) in enumerate(zip(scene.objects, geometry)):
+        if objects is not None and obj.id not in objects:
+            continue
         key = shape_key(i)
         bsdf = bsdf_dict(obj.material)
         if isinstance(geom, SphereGeometry):

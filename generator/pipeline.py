@@ -66,14 +66,15 @@ def apply_overrides(scene: cfg.Scene, overrides: Overrides) -> cfg.Scene:
     if s is not None:
         if not 0 < s <= 8:
             raise UserError(f"must be within (0, 8], got {s}", path="--resolution-scale")
-        cameras = []
-        for c in scene.cameras:
-            cam = PinholeCamera.from_config(c).scaled(s)
+        def scaled(intrinsics: cfg.Intrinsics) -> cfg.Intrinsics:
+            e = intrinsics.explicit()
+            cam = PinholeCamera("scaled", e.width, e.height, e.matrix, np.eye(3), np.zeros(3)).scaled(s)
             K = cam.K
-            intr = cfg.Intrinsics(width=cam.width, height=cam.height, fx=float(K[0, 0]), fy=float(K[1, 1]),
+            return cfg.Intrinsics(width=cam.width, height=cam.height, fx=float(K[0, 0]), fy=float(K[1, 1]),
                                   cx=float(K[0, 2]), cy=float(K[1, 2]), skew=float(K[0, 1]))
-            cameras.append(replace(c, intrinsics=intr))
-        scene = replace(scene, cameras=tuple(cameras))
+
+        scene = replace(scene, cameras=tuple(replace(c, intrinsics=scaled(c.intrinsics)) for c in scene.cameras),
+                        acquisition=tuple(replace(b, intrinsics=scaled(b.intrinsics)) for b in scene.acquisition))
     return scene
 
 
@@ -93,6 +94,7 @@ class _Dataset:
         self.variant = variant
         self.versions = versions
         self.files: dict[str, str] = {}
+        self.camera_blocks: dict[str, str] = {}
         self.jobs: dict[str, dict] = {}
         self.shots: list[dict] = []
         self.truth: dict[str, dict[str, str]] = {}
@@ -147,7 +149,7 @@ class _Dataset:
             "generator": {"version": __version__, **self.versions, "variant": self.variant},
             "scene": {"name": self.scene.name, "sha256": self.scene_sha, "file": "scene.resolved.yaml"},
             "objects": [o.id for o in self.scene.objects],
-            "cameras": {c.id: {"file": f"cameras/{c.id}.json", "block": "cameras"} for c in self.scene.cameras},
+            "cameras": {cid: {"file": f"cameras/{cid}.json", "block": block} for cid, block in self.camera_blocks.items()},
             "lights": {light.id: cfg.scene_to_data(light) for light in self.scene.lights},
             "projectors": {p.id: {"file": f"projectors/{p.id}.json"} for p in self.scene.projectors},
             "shots": self.shots,
@@ -254,6 +256,30 @@ def _warm_imports() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         import colour  # noqa: F401
+
+
+def _photometric_table(scene: cfg.Scene, block: cfg.PhotometricBlock, shots: list[Shot]) -> dict:
+    """Light position, direction and intensity of every image of a photometric set."""
+    lights = {light.id: light for light in scene.lights}
+    R, C = block.pose.world_to_camera()
+    target = np.array(block.pose.look_at if block.pose.look_at is not None else C + R[2], dtype=float)
+    rows = []
+    for shot in (s for s in shots if s.block == block.id):
+        light = lights[shot.lights[0]]
+        position = np.array(light.position, dtype=float)
+        to_light = position - target
+        intensity = light.intensity if isinstance(light.intensity, tuple) else (light.intensity,) * 3
+        rows.append({"shot": shot.id, "light": light.id, "position": position.tolist(),
+                     "direction": (to_light / np.linalg.norm(to_light)).tolist(),
+                     "direction_camera": (R @ to_light / np.linalg.norm(to_light)).tolist(),
+                     "distance": float(np.linalg.norm(to_light)), "intensity": list(intensity)})
+    return {"camera": shots and next(s.camera for s in shots if s.block == block.id), "target": target.tolist(),
+            "ambient": list(block.ambient), "images": rows,
+            "conventions": {"direction": "unit vector from the target point toward the light, world frame",
+                            "direction_camera": "the same in the camera frame (x right, y down, z forward)",
+                            "intensity": "W/sr per RGB channel; a diffuse surface gets L = albedo/pi * I * cos / r^2",
+                            "near_lights": "the lights are near: per-pixel directions and 1/r^2 falloff follow from "
+                                           "the position and truth/<camera>/position.exr"}}
 
 
 def _plain(value):
@@ -368,8 +394,15 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     mi, dr, chosen = backend.mitsuba(variant)
     ds = _Dataset(root, scene, scene_sha, chosen, backend.versions(), force, inputs_sha)
     root.mkdir(parents=True, exist_ok=True)
+    ds.camera_blocks = {cid: next((s.block for s in shots if s.camera == cid), "cameras") for cid in cameras}
     _write_static(ds, cameras, resolved_yaml)
     static = {"scene.resolved.yaml", *(f"cameras/{c}.json" for c in cameras)}
+    for block in scene.acquisition:
+        if isinstance(block, cfg.PhotometricBlock):
+            rel = f"photometric/{block.id}.json"
+            io.write_json(root / rel, _photometric_table(scene, block, shots))
+            ds.files[rel] = io.sha256_file(root / rel)
+            static.add(rel)
     for pid, proj in projectors.items():
         rel = f"projectors/{pid}.json"
         io.write_json(root / rel, {**proj.to_json(), "model": "pinhole projector"})
@@ -384,10 +417,11 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     current_texture: dict[tuple, tuple] = {}
     traversals: dict = {}  # lives as long as `scenes`, so the ids it is keyed by stay unique
 
-    def mitsuba_scene_for(unit: tuple[Shot, ...] | None):
-        """The Mitsuba scene of a unit's lighting condition (built once), its texture set."""
+    def mitsuba_scene_for(unit: tuple[Shot, ...] | None, objects: tuple[str, ...] | None = None):
+        """The Mitsuba scene of a unit's lighting condition (built once), its texture set; with no
+        unit, the unlit scene of ``objects`` for ray casts."""
         shot = unit[0] if unit else None
-        condition = shot.condition if shot is not None else ((), None)
+        condition = shot.condition if shot is not None else ((), None, objects)
         texture, key = None, None
         if shot is not None and shot.projector is not None:
             p = next(p for p in scene.projectors if p.id == shot.projector)
@@ -401,7 +435,8 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
             key = tuple((s.pattern, s.frame.index) for s in unit)
         if condition not in scenes:
             proj = (shot.projector, projectors[shot.projector], texture) if texture is not None else None
-            scenes[condition] = build_scene(mi, dr, scene, geometry, lights=list(condition[0]), projector=proj)
+            scenes[condition] = build_scene(mi, dr, scene, geometry, lights=list(condition[0]), projector=proj,
+                                            objects=condition[2])
         elif texture is not None and current_texture.get(condition) != key:
             set_projector_texture(mi, scenes[condition], shot.projector, texture, traversals)
         if texture is not None:
@@ -441,6 +476,7 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
         return scale
 
     job_of = {s.id: _unit_job(u) for u in units for s in u}
+    objects_of = {s.camera: s.objects for s in shots}  # a turntable's cameras see its objects only
     ds.exposure = {sid: v for sid, v in ds.exposure.items() if sid in job_of and ds.done(job_of[sid])}
     writer = _Writer(ds)
     n_done = 0
@@ -459,7 +495,7 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                     layers["noshadow"] = f"truth/{cam.id}/noshadow.png"
                 ds.truth[cam.id] = layers
                 if not ds.done(job_id):
-                    outputs = _truth_outputs(mi, dr, mitsuba_scene_for(None), cam, len(scene.objects), projectors,
+                    outputs = _truth_outputs(mi, dr, mitsuba_scene_for(None, objects_of.get(cam.id)), cam, len(scene.objects), projectors,
                                              point_lights, layers)
                     writer.submit(job_id, lambda outputs=outputs: _write_outputs(root, outputs),
                                   f"truth {cam.id}: {cam.width}×{cam.height} px in %.2f s", t0)
