@@ -602,6 +602,8 @@ class ShotConfig:
             fail("patterns", "give pattern or patterns, not both")
         if self.patterns is not None and not self.patterns:
             fail("patterns", "expected at least one pattern name")
+        if self.cameras is not None and not self.cameras:
+            fail("cameras", "expected at least one camera id (leave cameras out for every camera)")
 
 
 # --------------------------------------------------------------------------------------------
@@ -797,6 +799,9 @@ class Scene:
                 seen[item.id] = i
         lights = {light.id for light in self.lights}
         projectors = {p.id for p in self.projectors}
+        for i, p in enumerate(self.projectors):
+            if p.id in lights:  # both name a shadow_<id>.png
+                fail(f"projectors[{i}].id", f"{p.id!r} is also a light's id; lights and projectors need distinct ids")
         cameras = {c.id for c in self.cameras}
         groups = [(f"shots[{i}]", shot) for i, shot in enumerate(self.shots or ())]
         groups += [(f"acquisition[{b}].shots[{i}]", shot) for b, block in enumerate(self.acquisition)
@@ -892,15 +897,30 @@ def scene_from_data(data: Any, file: str | None = None) -> Scene:
     cameras = tuple(replace(c, intrinsics=c.intrinsics.explicit()) for c in scene.cameras)
     projectors = tuple(replace(p, intrinsics=p.intrinsics.explicit()) for p in scene.projectors)
     blocks = tuple(replace(b, intrinsics=b.intrinsics.explicit()) for b in scene.acquisition)
-    scene = replace(scene, acquisition=blocks)
+    scene = replace(scene, cameras=cameras, acquisition=blocks, projectors=projectors)
     if file is not None:
         # Mesh files resolve against the scene file; the resolved scene (written into the
         # dataset folder) holds absolute paths so that it loads from anywhere.
         base = Path(file).resolve().parent
         objects = tuple(replace(o, file=str((base / o.file).resolve())) if isinstance(o, MeshFile) else o
                         for o in scene.objects)
-        scene = replace(scene, objects=objects)
-    return replace(scene, cameras=cameras, projectors=projectors)
+
+        def pattern_path(p: str | None) -> str | None:
+            # a file (not a pattern name): absolute, like mesh files
+            if p is not None and (Path(p).suffix.lower() in (".png", ".exr", ".yaml", ".yml") or "/" in p):
+                return str((base / p).resolve())
+            return p
+
+        def group(g: ShotConfig) -> ShotConfig:
+            return replace(g, pattern=pattern_path(g.pattern),
+                           patterns=tuple(map(pattern_path, g.patterns)) if g.patterns else g.patterns)
+
+        scene = replace(scene, objects=objects,
+                        projectors=tuple(replace(p, pattern=pattern_path(p.pattern)) for p in scene.projectors),
+                        shots=tuple(map(group, scene.shots)) if scene.shots is not None else None,
+                        acquisition=tuple(replace(b, shots=tuple(map(group, b.shots)) if b.shots else b.shots)
+                                          for b in scene.acquisition))
+    return scene
 
 
 def load_scene(path: str | Path) -> Scene:

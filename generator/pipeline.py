@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__, backend, io
 from . import config as cfg
-from .acquisition import Frame, Shot, expand, render_units, unit_seeds
+from .acquisition import Frame, Shot, block_cameras, expand, render_units, unit_seeds
 from .camera import PinholeCamera
 from .errors import UserError
 from .geometry import scene_geometry
@@ -227,16 +227,23 @@ class _Writer:
         self.pending: list[tuple] = []
 
     def submit(self, job_id: str, fn, message: str, t0: float) -> None:
-        self.pending.append((job_id, self.pool.submit(fn), message, t0))
+        """``message`` % the job's compute time (until now; writing is logged apart)."""
+        self.pending.append((job_id, self.pool.submit(self._timed, fn), message % (time.perf_counter() - t0),
+                             time.perf_counter()))
+
+    @staticmethod
+    def _timed(fn):
+        t0 = time.perf_counter()
+        return fn(), time.perf_counter() - t0
         while len(self.pending) > self.MAX_PENDING:
             self._record_first()
 
     def _record_first(self) -> None:
-        job_id, future, message, t0 = self.pending.pop(0)
-        hashes, exposure = future.result()
+        job_id, future, message, _ = self.pending.pop(0)
+        (hashes, exposure), t_write = future.result()
         self.ds.exposure.update(exposure)
         self.ds.record(job_id, sorted(hashes), hashes)
-        log.info(message, time.perf_counter() - t0)
+        log.info("%s (+ %.2f s writing)", message, t_write)
 
     def drain(self, block: bool = False) -> None:
         while self.pending and (block or self.pending[0][1].done()):
@@ -312,12 +319,13 @@ def _grey_scene(scene: cfg.Scene) -> bool:
 
 
 def _inputs_sha(scene: cfg.Scene) -> dict[str, str]:
-    """sha256 of what each job scope depends on: truth on geometry and cameras only (so a new
-    spp, seed or light does not redo the ray casts); shots on the whole scene. Mesh files enter
-    by their content, not their name."""
+    """sha256 of what each job scope depends on: truth on geometry, cameras, light positions and
+    projectors (shadow and projector maps) but not on render settings (so a new spp or seed does
+    not redo the ray casts); shots on the whole scene. Mesh files enter by their content."""
     meshes = {o.file: io.sha256_file(o.file) for o in scene.objects if isinstance(o, cfg.MeshFile)}
     data = cfg.scene_to_data(scene)
-    geometry = {"objects": data["objects"], "cameras": data["cameras"], "meshes": meshes}
+    geometry = {k: data.get(k) for k in ("objects", "cameras", "acquisition", "lights", "projectors")}
+    geometry["meshes"] = meshes
     whole = {"scene": data, "meshes": meshes}
     return {"truth": _sha256(json.dumps(geometry, sort_keys=True).encode()),
             "shot": _sha256(json.dumps(whole, sort_keys=True).encode())}
@@ -394,7 +402,9 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     mi, dr, chosen = backend.mitsuba(variant)
     ds = _Dataset(root, scene, scene_sha, chosen, backend.versions(), force, inputs_sha)
     root.mkdir(parents=True, exist_ok=True)
-    ds.camera_blocks = {cid: next((s.block for s in shots if s.camera == cid), "cameras") for cid in cameras}
+    ds.camera_blocks = {c.id: "cameras" for c in scene.cameras}
+    for block in scene.acquisition:
+        ds.camera_blocks.update({cid: block.id for cid in block_cameras(block)})
     _write_static(ds, cameras, resolved_yaml)
     static = {"scene.resolved.yaml", *(f"cameras/{c}.json" for c in cameras)}
     for block in scene.acquisition:
@@ -471,7 +481,8 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
         for sid, other in sequence_of.items():
             if other == key and sid in ds.exposure:
                 return ds.exposure[sid]
-        scale = exposure_scale(rgb)
+        first = rgb if len(unit) == 1 else rgb[..., :1]  # the first frame alone: packing changes nothing
+        scale = exposure_scale(first)
         ds.exposure[unit[0].id] = scale  # seen by the next unit even before this one is written
         return scale
 
@@ -536,7 +547,10 @@ def validate(scene_file: str | Path) -> cfg.Scene:
     """Load, validate and build the geometry of a scene (no rendering); return the model."""
     scene = cfg.load_scene(scene_file)
     scene_geometry(scene, scene_file)
-    _expand(scene, scene_file, _Patterns(scene, Path(scene_file)))  # patterns exist, shot ids are safe
+    patterns = _Patterns(scene, Path(scene_file))
+    _expand(scene, scene_file, patterns)  # the patterns in use exist, shot ids are safe
+    for p in scene.projectors:
+        patterns.sequence(p.id, p.pattern)  # a projector's own pattern too
     return scene
 
 

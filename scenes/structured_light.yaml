@@ -19,8 +19,9 @@
 #
 # Ground truth per camera holds `projector_lcd_uv.exr` (the projector pixel lighting each
 # camera pixel centre, NaN where the projector does not reach) and `shadow_lcd.png`, which a
-# decoder's output is compared with. Renders are linear in the EXR images; the PNGs are each
-# exposed on their own (manifest `exposure`), so decode from the EXRs or undo the exposure.
+# decoder's output is compared with. Renders are linear in the EXR images; the PNGs of one
+# camera's sequence share one exposure (manifest `exposure`), as a real capture does, so a
+# frame and its inverse compare directly in the PNGs too.
 #
 # A full render is 2 × 60 shots at 1360×904 and 16 spp (raise with --spp 64 for cleaner bit
 # images); preview it with `plasterbench render scenes/structured_light.yaml

@@ -156,3 +156,18 @@ def test_every_shipped_scene_renders(name, tmp_path):
         assert np.isfinite(img).all() and (img.mean() > 0 or black_reference)
     for cid in ds.cameras:
         assert (ds.truth(cid, "mask") > 0).mean() > 0.5  # the objects fill the view
+
+
+def test_moving_a_light_redoes_its_shadow_truth(sphere_scene, write_scene, tmp_path):
+    out = tmp_path / "moved"
+    over = Overrides(resolution_scale=0.25, spp=4)
+    render_dataset(write_scene(sphere_scene), out, overrides=over)
+    before = json.loads((out / "manifest.json").read_text())["files"]
+    sphere_scene["lights"][0]["position"] = [-0.5, -0.5, 1.5]
+    path = write_scene(sphere_scene)
+    render_dataset(path, out, overrides=over)
+    after = json.loads((out / "manifest.json").read_text())["files"]
+    assert after["truth/cam0/shadow_key.png"] != before["truth/cam0/shadow_key.png"]
+    fresh = tmp_path / "fresh"
+    render_dataset(path, fresh, overrides=over)
+    assert json.loads((fresh / "manifest.json").read_text())["files"] == after  # resumed == fresh

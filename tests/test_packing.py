@@ -48,6 +48,7 @@ def test_packed_equals_separate(tmp_path, mitsuba):
     for sid in shots:
         a, b = packed.image(sid), separate.image(sid)
         assert np.array_equal(a, b), sid  # bit for bit
+        assert np.array_equal(packed.image(sid, "png"), separate.image(sid, "png")), sid  # same exposure too
         assert packed.shot(sid)["seed"] == separate.shot(sid)["seed"]
     exposures = {packed.manifest["exposure"][sid] for sid in shots}
     assert len(exposures) == 1  # one exposure for the whole sequence, as a real capture
