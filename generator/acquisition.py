@@ -92,6 +92,16 @@ def _look_at(C: np.ndarray, target, up) -> np.ndarray:
 
 def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
     """The cameras of an acquisition block, by id, in their order."""
+    from . import networks
+
+    if isinstance(block, cfg.DistanceSweepBlock):
+        rigs = networks.distance_sweep(block.target, block.direction, block.distances, block.rig_baseline,
+                                       block.focal_mm, block.pixel_pitch_um, tuple(block.resolution),
+                                       converge=block.converge, prefix=f"{block.id}_")
+        return {c.id: c for pair in rigs for c in pair}
+    if isinstance(block, cfg.PanoramaBlock):
+        plan = panorama_plan(block)
+        return {c.id: c for c in plan.cameras}
     intr = block.intrinsics.explicit()
     K = intr.matrix
 
@@ -122,7 +132,29 @@ def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
             out.append(cam(f"{block.id}_{k:02d}", R @ Q, a + Q.T @ (C - a)))
     elif isinstance(block, cfg.PhotometricBlock):
         out = [cam(f"{block.id}_cam", *block.pose.world_to_camera())]
+    elif isinstance(block, cfg.BaselineSweepBlock):
+        base = PinholeCamera(f"{block.id}_base", intr.width, intr.height, K, *block.base.world_to_camera())
+        partners = networks.baseline_sweep(base, sweep_target(block), baselines=block.baselines,
+                                           angles_deg=block.angles_deg, axis=block.axis, path=block.path,
+                                           prefix=f"{block.id}_b")
+        out = [(base.id, base)] + [(c.id, c) for c in partners]
     return dict(out)
+
+
+def sweep_target(block) -> np.ndarray:
+    """The point a sweep's pair geometry refers to."""
+    if getattr(block, "target", None) is not None:
+        return np.asarray(block.target, dtype=float)
+    return np.asarray(block.base.look_at, dtype=float)
+
+
+def panorama_plan(block: cfg.PanoramaBlock):
+    from . import networks
+
+    return networks.panorama_steps(block.sigma_z, block.focal_mm, block.pixel_pitch_um, block.step,
+                                   block.object_width, block.rings, center=block.center,
+                                   object_height=block.object_height, resolution=tuple(block.resolution),
+                                   sigma_d_px=block.sigma_d_px, prefix=f"{block.id}_")
 
 
 def expand(scene: cfg.Scene, frames_of: FramesOf | None = None

@@ -614,7 +614,9 @@ class ShotConfig:
 class _Block:
     # Block id; its cameras are named <id>_<nn> (or <id>_left / _center / _top for a triplet).
     id: str
-    intrinsics: Intrinsics
+    # Intrinsics of the block's cameras (distance_sweep and panorama_steps derive them from
+    # focal_mm, pixel_pitch_um and resolution instead).
+    intrinsics: Intrinsics | None = None
     # Lighting conditions of the block's shots (ids <camera>__<frame or group id>); omitted:
     # every light and the first projector on, as for the scene's own cameras.
     shots: tuple[ShotConfig, ...] | None = None
@@ -626,6 +628,11 @@ class _Block:
         for i, shot in enumerate(self.shots or ()):
             if shot.cameras is not None:
                 fail(f"shots[{i}].cameras", "a block's shots apply to all its cameras; leave cameras out")
+        derives = isinstance(self, (DistanceSweepBlock, PanoramaBlock))
+        if self.intrinsics is None and not derives:
+            fail(None, "missing required key 'intrinsics' (a mapping)")
+        if self.intrinsics is not None and derives:
+            fail("intrinsics", "this block derives K from focal_mm, pixel_pitch_um and resolution; leave it out")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -727,7 +734,94 @@ class PhotometricBlock(_Block):
             fail("shots", "a photometric block makes one shot per light; leave shots out")
 
 
-Block = StationsBlock | LinearBlock | TripletBlock | TurntableBlock | PhotometricBlock
+@dataclass(frozen=True, kw_only=True)
+class BaselineSweepBlock(_Block):
+    """A base station and partners at a list of baselines (or intersection angles at ``target``).
+
+    ``path: circle`` keeps the base's distance to the target (the chord is the baseline; the
+    acquisition-guideline paper's images were taken "in a circular shape around the object");
+    ``line`` moves the partner along the base camera's x (or image-up) axis.
+    """
+
+    type: Literal["baseline_sweep"]
+    base: Pose
+    # The point the pair geometry refers to; omitted: base.look_at.
+    target: Vec3 | None = None
+    baselines: tuple[float, ...] | None = None
+    angles_deg: tuple[float, ...] | None = None
+    axis: Literal["horizontal", "vertical"] = "horizontal"
+    path: Literal["circle", "line"] = "circle"
+    # Expected disparity precision for the sigma_Z column, pixels.
+    sigma_d_px: float = 1 / 3
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        if (self.baselines is None) == (self.angles_deg is None):
+            fail(None, "give exactly one of baselines (metres) or angles_deg")
+        values = self.baselines or self.angles_deg or ()
+        if not values or any(v == 0 for v in values):
+            fail("baselines" if self.baselines is not None else "angles_deg", f"expected non-zero values, got {list(values)}")
+        if self.target is None and self.base.look_at is None:
+            fail("target", "give a target, or the base pose as position + look_at")
+        _positive(fail, "sigma_d_px", self.sigma_d_px)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DistanceSweepBlock(_Block):
+    """A fixed stereo rig at a list of distances from ``target`` (the paper's Table 1)."""
+
+    type: Literal["distance_sweep"]
+    target: Vec3
+    # Viewing direction of the rig (from the rig toward the target), world frame.
+    direction: Vec3 = (0.0, 1.0, 0.0)
+    distances: tuple[float, ...] = (0.70, 0.80, 0.89, 0.99, 1.11, 1.25, 1.39)
+    rig_baseline: float = 0.075
+    focal_mm: float = 8.0
+    pixel_pitch_um: float = 3.45
+    resolution: tuple[int, int] = (2448, 2048)
+    converge: bool = False
+    sigma_d_px: float = 1 / 3
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        _nonzero(fail, "direction", self.direction)
+        if not self.distances or any(not d > 0 for d in self.distances):
+            fail("distances", f"expected positive distances, got {list(self.distances)}")
+        for key in ("rig_baseline", "focal_mm", "pixel_pitch_um", "sigma_d_px"):
+            _positive(fail, key, getattr(self, key))
+        if any(not 1 <= r <= 65536 for r in self.resolution):
+            fail("resolution", f"expected [width, height] in pixels, got {list(self.resolution)}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PanoramaBlock(_Block):
+    """The acquisition-guideline paper's "one panorama each step" planner around an object."""
+
+    type: Literal["panorama_steps"]
+    # Target depth precision, metres.
+    sigma_z: float
+    focal_mm: float
+    pixel_pitch_um: float
+    # Step between stations (the baseline B of Z = sqrt(3·f·B·σ_Z/p)), metres.
+    step: float
+    object_width: float
+    center: Vec3 = (0.0, 0.0, 0.0)
+    object_height: float | None = None
+    rings: int = 3
+    resolution: tuple[int, int] = (2448, 2048)
+    sigma_d_px: float = 1 / 3
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        for key in ("sigma_z", "focal_mm", "pixel_pitch_um", "step", "object_width", "sigma_d_px"):
+            _positive(fail, key, getattr(self, key))
+        _positive(fail, "object_height", self.object_height)
+        if not 1 <= self.rings <= 20:
+            fail("rings", f"must be within 1..20, got {self.rings}")
+
+
+Block = (StationsBlock | LinearBlock | TripletBlock | TurntableBlock | PhotometricBlock | BaselineSweepBlock
+         | DistanceSweepBlock | PanoramaBlock)
 
 
 # --------------------------------------------------------------------------------------------
@@ -896,7 +990,8 @@ def scene_from_data(data: Any, file: str | None = None) -> Scene:
         raise UserError(exc.message, file=file, path=exc.path or None) from None
     cameras = tuple(replace(c, intrinsics=c.intrinsics.explicit()) for c in scene.cameras)
     projectors = tuple(replace(p, intrinsics=p.intrinsics.explicit()) for p in scene.projectors)
-    blocks = tuple(replace(b, intrinsics=b.intrinsics.explicit()) for b in scene.acquisition)
+    blocks = tuple(replace(b, intrinsics=b.intrinsics.explicit()) if b.intrinsics is not None else b
+                   for b in scene.acquisition)
     scene = replace(scene, cameras=cameras, acquisition=blocks, projectors=projectors)
     if file is not None:
         # Mesh files resolve against the scene file; the resolved scene (written into the

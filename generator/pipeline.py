@@ -74,8 +74,16 @@ def apply_overrides(scene: cfg.Scene, overrides: Overrides) -> cfg.Scene:
                                   cx=float(K[0, 2]), cy=float(K[1, 2]), skew=float(K[0, 1]))
 
         scene = replace(scene, cameras=tuple(replace(c, intrinsics=scaled(c.intrinsics)) for c in scene.cameras),
-                        acquisition=tuple(replace(b, intrinsics=scaled(b.intrinsics)) for b in scene.acquisition))
+                        acquisition=tuple(replace(b, intrinsics=scaled(b.intrinsics)) if b.intrinsics is not None
+                                          else _scaled_resolution(b, s) for b in scene.acquisition))
     return scene
+
+
+def _scaled_resolution(block, s: float):
+    """A block that derives K from a sensor (resolution, pitch): scale its pixel grid."""
+    w, h = block.resolution
+    return replace(block, resolution=(max(1, round(w * s)), max(1, round(h * s))),
+                   pixel_pitch_um=block.pixel_pitch_um * w / max(1, round(w * s)))
 
 
 def _sha256(data: bytes) -> str:
@@ -265,6 +273,59 @@ def _warm_imports() -> None:
         import colour  # noqa: F401
 
 
+def _write_block_tables(root: Path, block, cameras: dict[str, PinholeCamera]) -> list[str]:
+    """Sweep tables, the panorama plan and the pair table of one block; their relative paths."""
+    from . import networks
+    from .acquisition import block_cameras, panorama_plan, sweep_target
+
+    ids = list(block_cameras(block))
+    written: list[str] = []
+
+    def table(name: str, rows) -> None:
+        rows = list(rows)
+        bins = [networks.bin_pairs(rows, ratio=r) for r in ("simple", "surface", "camera")]
+        networks.write_table_csv(root / f"tables/{block.id}_{name}.csv", rows)
+        networks.write_table_json(root / f"tables/{block.id}_{name}.json", rows, bins)
+        written.extend([f"tables/{block.id}_{name}.csv", f"tables/{block.id}_{name}.json"])
+
+    if isinstance(block, cfg.BaselineSweepBlock):
+        base, *partners = (cameras[i] for i in ids)
+        table("sweep", (networks.pair_geometry(base, p, sweep_target(block), sigma_d_px=block.sigma_d_px)
+                        for p in partners))
+    elif isinstance(block, cfg.DistanceSweepBlock):
+        cams = [cameras[i] for i in ids]
+        table("sweep", (networks.pair_geometry(a, b, block.target, pixel_pitch_um=block.pixel_pitch_um,
+                                               focal_mm=block.focal_mm, sigma_d_px=block.sigma_d_px)
+                        for a, b in zip(cams[::2], cams[1::2])))
+    elif isinstance(block, cfg.PanoramaBlock):
+        rel = f"tables/{block.id}_plan.txt"
+        io.atomic_write_text(root / rel, panorama_plan(block).to_text() + "\n")
+        written.append(rel)
+    if block.pairs:
+        target = _block_target(block, [cameras[i] for i in ids])
+        table("pairs", networks.pair_table({i: cameras[i] for i in ids}, target))
+    return written
+
+
+def _block_target(block, cams: list[PinholeCamera]) -> np.ndarray:
+    """The point a block's pair table refers to: its target or look-at, else the point nearest
+    to all optical axes (least squares)."""
+    for key in ("target", "center", "axis_point"):
+        value = getattr(block, key, None)
+        if value is not None and not hasattr(value, "look_at"):
+            return np.asarray(value, dtype=float)
+    for key in ("center", "start", "base", "camera", "pose"):
+        pose = getattr(block, key, None)
+        if pose is not None and getattr(pose, "look_at", None) is not None:
+            return np.asarray(pose.look_at, dtype=float)
+    A, b = np.zeros((3, 3)), np.zeros(3)
+    for c in cams:
+        P = np.eye(3) - np.outer(c.R[2], c.R[2])
+        A += P
+        b += P @ c.C
+    return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
 def _photometric_table(scene: cfg.Scene, block: cfg.PhotometricBlock, shots: list[Shot]) -> dict:
     """Light position, direction and intensity of every image of a photometric set."""
     lights = {light.id: light for light in scene.lights}
@@ -411,6 +472,9 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
         if isinstance(block, cfg.PhotometricBlock):
             rel = f"photometric/{block.id}.json"
             io.write_json(root / rel, _photometric_table(scene, block, shots))
+            ds.files[rel] = io.sha256_file(root / rel)
+            static.add(rel)
+        for rel in _write_block_tables(root, block, cameras):
             ds.files[rel] = io.sha256_file(root / rel)
             static.add(rel)
     for pid, proj in projectors.items():

@@ -167,3 +167,35 @@ def test_photometric_stereo_recovers_normals(photometric):
           f"albedo {np.median(albedo):.3f}")
     assert err.mean() < 5.0, err.mean()
     assert abs(np.median(albedo) - 0.8) < 0.02  # plaster
+
+
+def test_sweep_tables_and_pairs(tmp_path):
+    from generator.pipeline import _write_block_tables
+
+    data = _base(acquisition=[
+        {"id": "bs", "type": "baseline_sweep", "intrinsics": INTR, "baselines": [0.1, 0.2, 0.4],
+         "base": {"position": [0.0, -1.0, 0.0], "look_at": [0.0, 0.0, 0.0]}, "pairs": True},
+        {"id": "ds", "type": "distance_sweep", "target": [0, 0, 0.05], "distances": [0.7, 1.39]}])
+    scene = _load(tmp_path, data)
+    cameras, _, shots = expand(scene)
+    assert list(cameras) == ["bs_base", "bs_b0", "bs_b1", "bs_b2", "ds_0_left", "ds_0_right", "ds_1_left", "ds_1_right"]
+    written = []
+    for block in scene.acquisition:
+        written += _write_block_tables(tmp_path, block, cameras)
+    assert "tables/bs_sweep.csv" in written and "tables/bs_pairs.json" in written
+    sweep = json.loads((tmp_path / "tables/bs_sweep.json").read_text())["rows"]
+    # circle path at R = 1 m: the chord B gives the intersection angle 2·asin(B/2) exactly
+    for row, B in zip(sweep, [0.1, 0.2, 0.4]):
+        assert abs(row["baseline_m"] - B) < 1e-12
+        assert abs(row["intersection_angle_deg"] - np.degrees(2 * np.arcsin(B / 2))) < 1e-9
+        # σ_Z = Z²/(f·B)·σ_d with Z the mean depth, f = 100 px, σ_d = 1/3 px
+        assert abs(row["sigma_z_m"] - row["depth_m"] ** 2 / (100.0 * B) / 3) < 1e-12
+    dist = json.loads((tmp_path / "tables/ds_sweep.json").read_text())["rows"]
+    assert len(dist) == 2
+    # the rig: B = 7.5 cm, f = 8 mm, p = 3.45 µm; parallel axes: Z = D, α = 2·atan(B/2D)
+    assert abs(dist[0]["intersection_angle_deg"] - np.degrees(2 * np.arctan(0.0375 / 0.7))) < 1e-6
+    assert abs(dist[1]["sigma_z_m"] - 3.45e-6 * 1.39**2 / (8e-3 * 0.075) / 3) < 1e-9
+    assert abs(dist[1]["gsd_m"] - 3.45e-6 * 1.39 / 8e-3) < 1e-9
+    pairs = json.loads((tmp_path / "tables/bs_pairs.json").read_text())
+    assert len(pairs["rows"]) == 6  # 4 cameras → 6 pairs
+    assert sum(map(sum, pairs["bins"][0]["counts"])) == 6
