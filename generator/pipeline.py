@@ -103,6 +103,7 @@ class _Dataset:
         self.versions = versions
         self.files: dict[str, str] = {}
         self.camera_blocks: dict[str, str] = {}
+        self.pairs: dict[str, dict] = {}
         self.jobs: dict[str, dict] = {}
         self.shots: list[dict] = []
         self.truth: dict[str, dict[str, str]] = {}
@@ -161,6 +162,7 @@ class _Dataset:
             "lights": {light.id: cfg.scene_to_data(light) for light in self.scene.lights},
             "projectors": {p.id: {"file": f"projectors/{p.id}.json"} for p in self.scene.projectors},
             "shots": self.shots,
+            "pairs": self.pairs,
             "truth": self.truth,
             "exposure": self.exposure,
             "jobs": self.jobs,
@@ -202,21 +204,32 @@ def _write_outputs(root: Path, outputs: list[tuple]) -> tuple[dict[str, str], di
     return {rel: io.sha256_file(root / rel) for rel, _, _ in outputs}, {}
 
 
-def _write_unit(root: Path, unit, rgb: np.ndarray, scale: float | None) -> tuple[dict[str, str], dict]:
+def _write_unit(root: Path, unit, rgb: np.ndarray, scale: float | None,
+                warps: dict[str, list] | None = None) -> tuple[dict[str, str], dict]:
     """Write a render unit's images (one shot per channel when packed); (hashes, exposures).
 
     ``scale``: the exposure to use (a sequence keeps one); None: expose each image on its own.
+    ``warps``: shot id → [(rectified shot id, homography, size)]: the rectified images, warped
+    from the linear radiance (bilinear) and delivered with the original's exposure.
     """
+    from .rectify import warp_image
     from .sensor import deliver_png16
 
     hashes, exposure = {}, {}
-    for k, shot in enumerate(unit):
-        image = rgb if len(unit) == 1 else np.repeat(rgb[..., k : k + 1], 3, axis=-1)
-        exr, png_path = f"images/{shot.id}.exr", f"images/{shot.id}.png"
+
+    def write(sid: str, image: np.ndarray, s: float | None) -> float:
+        exr, png_path = f"images/{sid}.exr", f"images/{sid}.png"
         io.write_exr_rgb(root / exr, image)
-        png, exposure[shot.id] = deliver_png16(image, scale)
+        png, used = deliver_png16(image, s)
         io.write_png(root / png_path, png)
         hashes[exr], hashes[png_path] = io.sha256_file(root / exr), io.sha256_file(root / png_path)
+        return used
+
+    for k, shot in enumerate(unit):
+        image = rgb if len(unit) == 1 else np.repeat(rgb[..., k : k + 1], 3, axis=-1)
+        exposure[shot.id] = used = write(shot.id, image, scale)
+        for rid, H, size in (warps or {}).get(shot.id, ()):
+            exposure[rid] = write(rid, warp_image(image, H, size).astype(np.float32), used)
     return hashes, exposure
 
 
@@ -271,6 +284,81 @@ def _warm_imports() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         import colour  # noqa: F401
+
+
+def _rectified_pairs(scene: cfg.Scene, cameras: dict[str, PinholeCamera]) -> list[tuple[str, object]]:
+    """(block id, RectifiedPair) for every triplet: (left, center) horizontal, (center, top)
+    vertical. Disparities are kept positive up to 2.5 × the distance to the look-at point."""
+    from .rectify import rectify_pair
+
+    out = []
+    for block in scene.acquisition:
+        if not isinstance(block, cfg.TripletBlock):
+            continue
+        far = 2.5 * float(np.linalg.norm(np.subtract(block.center.look_at or block.center.position,
+                                                      block.center.position)) or 1.0)
+        for name, a, b, axis in (("lc", "left", "center", "horizontal"), ("ct", "center", "top", "vertical")):
+            first, second = cameras[f"{block.id}_{a}"], cameras[f"{block.id}_{b}"]
+            pair = rectify_pair(first, second, axis, name=f"{block.id}_{name}", max_depth=far)
+            object.__setattr__(pair, "first_source", first.id)  # a frozen dataclass: record the origins
+            object.__setattr__(pair, "second_source", second.id)
+            out.append((block.id, pair))
+    return out
+
+
+def _rectified_shot_id(shot: Shot, rect_cam: PinholeCamera) -> str:
+    """``<camera>__<frame>`` of the original shot with the rectified camera's id."""
+    return rect_cam.id + shot.id[len(shot.camera):]
+
+
+def _pair_entry(block_id: str, pair) -> dict:
+    return {"block": block_id, "axis": pair.axis, "cam0": pair.cam0.id, "cam1": pair.cam1.id,
+            "from": [pair.first_source, pair.second_source], "baseline": pair.baseline, "doffs": _doffs(pair),
+            "disparity": "d = x0 - x1 (horizontal) or y0 - y1 (vertical), pixels; Z = f*B/(d + doffs)"}
+
+
+def _doffs(pair) -> float:
+    i = 0 if pair.axis == "horizontal" else 1
+    return float(pair.cam1.K[i, 2] - pair.cam0.K[i, 2])
+
+
+def _rectified_info(pair, cam: PinholeCamera) -> dict:
+    first = cam is pair.first
+    return {"rectified": {"pair": pair.name, "axis": pair.axis, "role": "cam0" if cam is pair.cam0 else "cam1",
+                          "from": pair.first_source if first else pair.second_source,
+                          "H": (pair.H1 if first else pair.H2).tolist(),
+                          "H_convention": "x_rect ~ H x_original, OpenCV pixels (centres at integers)",
+                          "baseline": pair.baseline, "doffs": _doffs(pair)}}
+
+
+def _pair_layers(pair, cam: PinholeCamera) -> dict[str, str]:
+    base = f"truth/{cam.id}"
+    return {"disparity": f"{base}/disparity.exr", "occlusion": f"{base}/occlusion.png",
+            "nonocc": f"{base}/nonocc.png", "discontinuity": f"{base}/discontinuity.png"}
+
+
+def _pair_outputs(root: Path, pair, truth: dict[str, dict[str, str]]) -> list[tuple]:
+    """Disparity (Middlebury sign), occlusion, non-occlusion and discontinuity maps of both
+    rectified cameras, from their ray-cast truth (read back from disk)."""
+    from .rectify import discontinuity_mask, disparity_from_depth, nonocc_mask, occlusion_mask
+
+    def layer(cam, name, vector=False):
+        ch = io.read_exr(root / truth[cam.id][name])
+        return np.stack([ch["X"], ch["Y"], ch["Z"]], -1) if vector else ch["Z"]
+
+    out = []
+    doffs = _doffs(pair)
+    depth = {c.id: layer(c, "depth") for c in (pair.cam0, pair.cam1)}
+    for cam, other in ((pair.cam0, pair.cam1), (pair.cam1, pair.cam0)):
+        d = disparity_from_depth(depth[cam.id], cam.K, pair.baseline, doffs, pair.axis)
+        occluded = occlusion_mask(layer(cam, "position", vector=True), cam, other, depth[other.id])
+        layers = _pair_layers(pair, cam)
+        out.append((layers["disparity"], lambda p, a: io.write_exr(p, {"D": a}), d))
+        out.append((layers["occlusion"], io.write_png, np.where(occluded & np.isfinite(d), 255, 0).astype(np.uint8)))
+        out.append((layers["nonocc"], io.write_png, nonocc_mask(d, occluded)))
+        out.append((layers["discontinuity"], io.write_png,
+                    np.where(discontinuity_mask(depth[cam.id]), 255, 0).astype(np.uint8)))
+    return out
 
 
 def _write_block_tables(root: Path, block, cameras: dict[str, PinholeCamera]) -> list[str]:
@@ -388,16 +476,18 @@ def _inputs_sha(scene: cfg.Scene) -> dict[str, str]:
     geometry = {k: data.get(k) for k in ("objects", "cameras", "acquisition", "lights", "projectors")}
     geometry["meshes"] = meshes
     whole = {"scene": data, "meshes": meshes}
-    return {"truth": _sha256(json.dumps(geometry, sort_keys=True).encode()),
+    truth = _sha256(json.dumps(geometry, sort_keys=True).encode())
+    return {"truth": truth, "pair": truth,
             "shot": _sha256(json.dumps(whole, sort_keys=True).encode())}
 
 
-def _write_static(ds: _Dataset, cameras: dict[str, PinholeCamera], resolved_yaml: str) -> None:
+def _write_static(ds: _Dataset, cameras: dict[str, PinholeCamera], resolved_yaml: str,
+                  extra: dict[str, dict] | None = None) -> None:
     io.atomic_write_text(ds.root / "scene.resolved.yaml", resolved_yaml)
     ds.files["scene.resolved.yaml"] = io.sha256_file(ds.root / "scene.resolved.yaml")
     for cam in cameras.values():
         rel = f"cameras/{cam.id}.json"
-        io.write_json(ds.root / rel, cam.to_json())
+        io.write_json(ds.root / rel, {**cam.to_json(), **(extra or {}).get(cam.id, {})})
         ds.files[rel] = io.sha256_file(ds.root / rel)
 
 
@@ -466,7 +556,19 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     ds.camera_blocks = {c.id: "cameras" for c in scene.cameras}
     for block in scene.acquisition:
         ds.camera_blocks.update({cid: block.id for cid in block_cameras(block)})
-    _write_static(ds, cameras, resolved_yaml)
+    pairs = _rectified_pairs(scene, cameras)
+    for block_id, pair in pairs:
+        for cam in (pair.cam0, pair.cam1):
+            cameras[cam.id] = cam
+            ds.camera_blocks[cam.id] = block_id
+    ds.pairs = {pair.name: _pair_entry(block_id, pair) for block_id, pair in pairs}
+    # original camera id → [(pair, rectified camera, homography)]
+    rectified_of: dict[str, list] = {}
+    for _, pair in pairs:
+        rectified_of.setdefault(pair.first_source, []).append((pair, pair.first, pair.H1))
+        rectified_of.setdefault(pair.second_source, []).append((pair, pair.second, pair.H2))
+    _write_static(ds, cameras, resolved_yaml, {cam.id: _rectified_info(pair, cam) for _, pair in pairs
+                                               for cam in (pair.cam0, pair.cam1)})
     static = {"scene.resolved.yaml", *(f"cameras/{c}.json" for c in cameras)}
     for block in scene.acquisition:
         if isinstance(block, cfg.PhotometricBlock):
@@ -526,11 +628,21 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     seeds = unit_seeds(shots, packable, scene.render.seed)
 
     point_lights = {light.id: np.array(light.position) for light in scene.lights if isinstance(light, cfg.PointLight)}
-    jobs = [("truth", cam_id) for cam_id in cameras] + [("shot", u) for u in units]
-    ds.keep_only({f"truth/{c}" for c in cameras} | {_unit_job(u) for u in units}, static)
+    jobs = ([("truth", cam_id) for cam_id in cameras] + [("pair", p) for _, p in pairs]
+            + [("shot", u) for u in units])
+    ds.keep_only({f"truth/{c}" for c in cameras} | {f"pair/{p.name}" for _, p in pairs}
+                 | {_unit_job(u) for u in units}, static)
     packed = {s.id: [t.id for t in u] for u in units if len(u) > 1 for s in u}
     ds.shots = [dict(s.manifest_entry(), seed=seeds[s.id], **({"packed_with": packed[s.id]} if s.id in packed else {}))
                 for s in shots]
+    warps_of: dict[str, list] = {}  # shot id → [(rectified shot id, homography, (width, height))]
+    for s in shots:
+        for pair, rect_cam, H in rectified_of.get(s.camera, ()):
+            rid = _rectified_shot_id(s, rect_cam)
+            warps_of.setdefault(s.id, []).append((rid, H, (rect_cam.width, rect_cam.height)))
+            entry = dict(s.manifest_entry(), id=rid, camera=rect_cam.id, rectified_from=s.id, pair=pair.name,
+                         seed=seeds[s.id], images={"exr": f"images/{rid}.exr", "png": f"images/{rid}.png"})
+            ds.shots.append(entry)
     sequence_of = {s.id: (s.camera, s.block, s.projector, s.pattern) for s in shots
                    if s.projector is not None and len(patterns.sequence(s.projector, s.pattern)) > 1}
 
@@ -574,6 +686,16 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                                              point_lights, layers)
                     writer.submit(job_id, lambda outputs=outputs: _write_outputs(root, outputs),
                                   f"truth {cam.id}: {cam.width}×{cam.height} px in %.2f s", t0)
+            elif kind == "pair":
+                pair = item
+                job_id = f"pair/{pair.name}"
+                if not ds.done(job_id):
+                    writer.drain(block=True)  # the rectified cameras' truth is on disk
+                    outputs = _pair_outputs(root, pair, ds.truth)
+                    writer.submit(job_id, lambda outputs=outputs: _write_outputs(root, outputs),
+                                  f"pair {pair.name}: disparity, occlusion, discontinuity in %.2f s", t0)
+                ds.truth[pair.cam0.id].update(_pair_layers(pair, pair.cam0))
+                ds.truth[pair.cam1.id].update(_pair_layers(pair, pair.cam1))
             else:
                 unit: tuple[Shot, ...] = item
                 job_id = _unit_job(unit)
@@ -583,7 +705,9 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                     sensor = load_sensor(mi, dr, cameras[first.camera], scene.render.spp, scene.render.sampler)
                     rgb = render_image(mi, mi_scene, sensor, scene.render.spp, seeds[first.id])
                     scale = sequence_exposure(unit, rgb)
-                    writer.submit(job_id, lambda unit=unit, rgb=rgb, scale=scale: _write_unit(root, unit, rgb, scale),
+                    warps = {s.id: warps_of.get(s.id, []) for s in unit}
+                    writer.submit(job_id, lambda unit=unit, rgb=rgb, scale=scale, warps=warps:
+                                  _write_unit(root, unit, rgb, scale, warps),
                                   f"shot {'+'.join(s.id for s in unit)}: {scene.render.spp} spp in %.2f s", t0)
             writer.drain()
             n_done += 1
