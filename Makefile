@@ -26,7 +26,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/plasterbench render
+	$(BIN)/plasterbench render --preview
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

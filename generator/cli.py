@@ -27,6 +27,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--spp", type=int, help="samples per pixel (overrides render.spp)")
     r.add_argument("--seed", type=int, help="sampler seed (overrides render.seed)")
     r.add_argument("--resolution-scale", type=float, help="scale every camera's image size (e.g. 0.25 for a preview)")
+    r.add_argument("--preview", action="store_true",
+                   help="a quick look: --resolution-scale 0.25 and --spp 16 unless given; output renders/<name>-preview/")
     r.add_argument("--force", action="store_true", help="re-render everything; overwrite another scene's dataset")
     r.add_argument("--quiet", action="store_true", help="print only warnings and the dataset folder")
 
@@ -46,13 +48,21 @@ def _parser() -> argparse.ArgumentParser:
 def _cmd_render(args) -> int:
     from .pipeline import Interrupted, Overrides, render_dataset
 
-    overrides = Overrides(spp=args.spp, resolution_scale=args.resolution_scale, seed=args.seed)
+    spp, scale = args.spp, args.resolution_scale
+    if args.preview:
+        spp = 16 if spp is None else spp
+        scale = 0.25 if scale is None else scale
+    overrides = Overrides(spp=spp, resolution_scale=scale, seed=args.seed)
     try:
-        root = render_dataset(args.scene, args.out, variant=args.variant, overrides=overrides, force=args.force)
+        root = render_dataset(args.scene, args.out, variant=args.variant, overrides=overrides, force=args.force,
+                              suffix="-preview" if args.preview else "")
     except Interrupted as exc:
         sys.stderr.write(f"{exc}\n")
         return 130
     sys.stdout.write(f"dataset written to {root}\n")
+    if args.preview:
+        scene = args.scene or "scenes/benchmark.yaml"
+        sys.stdout.write(f"this was a preview; the full set: plasterbench render {scene}\n")
     return 0
 
 
@@ -60,7 +70,7 @@ def _cmd_validate(args) -> int:
     from .pipeline import summary, validate
 
     scene = validate(args.scene)
-    sys.stdout.write(f"{args.scene}: valid — {summary(scene)}\n")
+    sys.stdout.write(f"{args.scene}: valid — {summary(scene, args.scene)}\n")
     return 0
 
 

@@ -364,11 +364,16 @@ class PointLight:
 
 @dataclass(frozen=True, kw_only=True)
 class AmbientLight:
-    """Uniform light from every direction; ``radiance`` in W/(m²·sr). The background shows it."""
+    """Uniform light from every direction; ``radiance`` in W/(m²·sr).
+
+    ``visible``: the background (where no object is) shows the light's radiance; false gives a
+    black background (a dark laboratory) while the light still lights the objects.
+    """
 
     id: str
     type: Literal["ambient"]
     radiance: Color
+    visible: bool = True
 
     def _check(self, fail) -> None:
         _check_id(fail, self.id)

@@ -203,6 +203,9 @@ def build_scene(mi, dr, scene: cfg.Scene, geometry: list[Geometry], lights: list
     register_pinhole_sensor(mi, dr)
     d: dict = {"type": "scene",
                "integrator": {"type": "path", "max_depth": scene.render.max_depth, "hide_emitters": False}}
+    on = [light for light in scene.lights if lights is None or light.id in lights]
+    if any(isinstance(light, cfg.AmbientLight) and not light.visible for light in on):
+        d["integrator"]["hide_emitters"] = True  # only environment light is ever seen directly
     for i, (obj, geom) in enumerate(zip(scene.objects, geometry)):
         if objects is not None and obj.id not in objects:
             continue

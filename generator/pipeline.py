@@ -177,8 +177,12 @@ def _truth_outputs(mi, dr, mi_scene, cam, n_objects, projectors, point_lights, l
     from .projector import projector_pixels
     from .truth import cast_truth, visibility
 
+    from .rectify import discontinuity_mask
+
     maps = cast_truth(mi, dr, mi_scene, cam, n_objects)
     out = [(layers[name], writer, maps[name]) for name, (_, writer) in TRUTH_LAYERS.items()]
+    out.append((layers["discontinuity"], io.write_png,
+                np.where(discontinuity_mask(maps["depth"]), 255, 0).astype(np.uint8)))
     lit_all = maps["mask"] > 0
     for pid, proj in projectors.items():
         uv = projector_pixels(proj, maps["position"])
@@ -334,13 +338,13 @@ def _rectified_info(pair, cam: PinholeCamera) -> dict:
 def _pair_layers(pair, cam: PinholeCamera) -> dict[str, str]:
     base = f"truth/{cam.id}"
     return {"disparity": f"{base}/disparity.exr", "occlusion": f"{base}/occlusion.png",
-            "nonocc": f"{base}/nonocc.png", "discontinuity": f"{base}/discontinuity.png"}
+            "nonocc": f"{base}/nonocc.png"}
 
 
 def _pair_outputs(root: Path, pair, truth: dict[str, dict[str, str]]) -> list[tuple]:
     """Disparity (Middlebury sign), occlusion, non-occlusion and discontinuity maps of both
     rectified cameras, from their ray-cast truth (read back from disk)."""
-    from .rectify import discontinuity_mask, disparity_from_depth, nonocc_mask, occlusion_mask
+    from .rectify import disparity_from_depth, nonocc_mask, occlusion_mask
 
     def layer(cam, name, vector=False):
         ch = io.read_exr(root / truth[cam.id][name])
@@ -356,8 +360,6 @@ def _pair_outputs(root: Path, pair, truth: dict[str, dict[str, str]]) -> list[tu
         out.append((layers["disparity"], lambda p, a: io.write_exr(p, {"D": a}), d))
         out.append((layers["occlusion"], io.write_png, np.where(occluded & np.isfinite(d), 255, 0).astype(np.uint8)))
         out.append((layers["nonocc"], io.write_png, nonocc_mask(d, occluded)))
-        out.append((layers["discontinuity"], io.write_png,
-                    np.where(discontinuity_mask(depth[cam.id]), 255, 0).astype(np.uint8)))
     return out
 
 
@@ -491,8 +493,8 @@ def _write_static(ds: _Dataset, cameras: dict[str, PinholeCamera], resolved_yaml
         ds.files[rel] = io.sha256_file(ds.root / rel)
 
 
-def default_output(scene: cfg.Scene) -> Path:
-    return Path("renders") / scene.name
+def default_output(scene: cfg.Scene, suffix: str = "") -> Path:
+    return Path("renders") / f"{scene.name}{suffix}"
 
 
 class _Patterns:
@@ -533,8 +535,10 @@ class _Patterns:
 
 
 def render_dataset(scene_file: str | Path | None = None, out: str | Path | None = None, variant: str = "auto",
-                   overrides: Overrides = Overrides(), force: bool = False) -> Path:
-    """Render ``scene_file`` (default: scenes/benchmark.yaml) into a dataset folder; return it."""
+                   overrides: Overrides = Overrides(), force: bool = False, suffix: str = "") -> Path:
+    """Render ``scene_file`` (default: scenes/benchmark.yaml) into a dataset folder; return it.
+
+    ``suffix`` is appended to the default folder name (renders/<scene name><suffix>)."""
     t_start = time.perf_counter()
     import threading
 
@@ -544,7 +548,7 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     geometry = scene_geometry(scene, scene_file)
     patterns = _Patterns(scene, scene_file)
     cameras, projectors, shots = _expand(scene, scene_file, patterns)
-    root = Path(out) if out else default_output(scene)
+    root = Path(out) if out else default_output(scene, suffix)
     resolved_yaml = cfg.dump_scene_yaml(scene)
     scene_sha = _sha256(resolved_yaml.encode())
     inputs_sha = _inputs_sha(scene)
@@ -674,6 +678,7 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                 cam = cameras[item]
                 job_id = f"truth/{cam.id}"
                 layers = {name: f"truth/{cam.id}/{fname}" for name, (fname, _) in TRUTH_LAYERS.items()}
+                layers["discontinuity"] = f"truth/{cam.id}/discontinuity.png"
                 for pid in projectors:
                     layers[f"projector_{pid}_uv"] = f"truth/{cam.id}/projector_{pid}_uv.exr"
                 for source in [*point_lights, *projectors]:
@@ -750,10 +755,16 @@ def _expand(scene: cfg.Scene, scene_file, patterns: _Patterns):
         raise UserError(exc.message, file=exc.file or str(scene_file), path=exc.path) from None
 
 
-def summary(scene: cfg.Scene) -> str:
-    cams = ", ".join(f"{c.id} {c.intrinsics.width}×{c.intrinsics.height}" for c in scene.cameras)
+def summary(scene: cfg.Scene, scene_file: str | Path | None = None) -> str:
+    """One line: objects, lights, projectors, cameras (with blocks), shots, quality."""
+    patterns = _Patterns(scene, Path(scene_file) if scene_file else DEFAULT_SCENE)
+    cameras, _, shots = expand(scene, patterns.frames)
+    blocks = ", ".join(f"{b.id} ({b.type})" for b in scene.acquisition)
+    sizes = sorted({f"{c.width}×{c.height}" for c in cameras.values()})
     return (f"{scene.name}: {len(scene.objects)} objects, {len(scene.lights)} lights, "
-            f"{len(scene.cameras)} cameras ({cams}); {scene.render.spp} spp, max_depth {scene.render.max_depth}")
+            f"{len(scene.projectors)} projectors, {len(cameras)} cameras ({', '.join(sizes)})"
+            + (f" in blocks {blocks}" if blocks else "")
+            + f", {len(shots)} shots; {scene.render.spp} spp, max_depth {scene.render.max_depth}")
 
 
 __all__ = ["render_dataset", "validate", "Overrides", "Interrupted", "TRUTH_LAYERS", "to_plain", "np"]

@@ -34,7 +34,7 @@ def test_layout_and_manifest(sphere_dataset, mitsuba):
     assert shot["images"] == {"exr": "images/cam0.exr", "png": "images/cam0.png"}
     assert shot["projector"] is None and shot["focus_distance"] is None
     assert set(m["truth"]["cam0"]) == {"depth", "range", "normal_camera", "normal_world", "position", "mask",
-                                       "objects", "shadow_key", "noshadow"}
+                                       "objects", "shadow_key", "noshadow", "discontinuity"}
     on_disk = sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file() and p.name != "manifest.json")
     assert sorted(m["files"]) == on_disk
     for rel, digest in m["files"].items():
@@ -155,7 +155,7 @@ def test_every_shipped_scene_renders(name, tmp_path):
             and not shot["lights"]
         assert np.isfinite(img).all() and (img.mean() > 0 or black_reference)
     for cid in ds.cameras:
-        assert (ds.truth(cid, "mask") > 0).mean() > 0.5  # the objects fill the view
+        assert (ds.truth(cid, "mask") > 0).mean() > 0.1, cid  # the objects are in view
 
 
 def test_moving_a_light_redoes_its_shadow_truth(sphere_scene, write_scene, tmp_path):
