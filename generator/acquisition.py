@@ -233,7 +233,8 @@ def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
 
 def render_units(shots: Sequence[Shot], packable: Callable[[Shot], bool], pack: bool = True) -> list[tuple[Shot, ...]]:
     """Group shots into render units: up to three consecutive monochrome projector frames of the
-    same camera, condition and pattern share one RGB render (one frame per channel).
+    same camera and condition (frames of a sequence, or different textures of one shot group)
+    share one RGB render (one frame per channel).
 
     Light transport does not mix colour channels, and path sampling does not depend on the
     emitted colour, so for a grey scene a packed channel equals the frame rendered alone with
@@ -244,7 +245,7 @@ def render_units(shots: Sequence[Shot], packable: Callable[[Shot], bool], pack: 
     for shot in shots:
         last = units[-1] if units else None
         if (last is not None and len(last) < 3 and packable(shot) and packable(last[0])
-                and (last[0].camera, last[0].condition, last[0].pattern) == (shot.camera, shot.condition, shot.pattern)):
+                and (last[0].camera, last[0].condition, last[0].block) == (shot.camera, shot.condition, shot.block)):
             last.append(shot)
         else:
             units.append([shot])
