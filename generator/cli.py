@@ -39,9 +39,10 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("dataset", help="dataset folder")
 
     sub.add_parser("presets", help="list the named camera presets")
-    from . import patterns_cli
+    from . import evaluate_cli, patterns_cli
 
     patterns_cli.add_parser(sub)
+    evaluate_cli.add_parser(sub)
     return p
 
 
@@ -116,8 +117,14 @@ def _cmd_patterns(args) -> int:
     return patterns_cli.run(args)
 
 
+def _cmd_evaluate(args) -> int:
+    from . import evaluate_cli
+
+    return evaluate_cli.run(args)
+
+
 COMMANDS = {"render": _cmd_render, "validate": _cmd_validate, "info": _cmd_info, "presets": _cmd_presets,
-            "patterns": _cmd_patterns}
+            "patterns": _cmd_patterns, "evaluate": _cmd_evaluate}
 
 
 def main(argv: list[str] | None = None) -> int:

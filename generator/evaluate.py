@@ -568,12 +568,21 @@ def _evaluate_depth(ref: _Reference, recon: Reconstruction, s: Settings) -> Eval
 
 @dataclass(frozen=True)
 class StereoPair:
-    """A rectified pair in Middlebury's terms: Z = f·B / (d + doffs); x_right = x_left − d."""
+    """A rectified pair in Middlebury's terms: Z = f·B / (d + doffs), d ≥ 0 for points in front.
+
+    Along the baseline axis (u for a horizontal pair, v for a vertical one) a point at pixel w
+    of the reference camera is at w − sign·d in the other: sign = +1 when the other camera
+    lies on the reference camera's +axis side (Middlebury's im0 → im1: x_right = x_left − d),
+    −1 on the − side (Middlebury's disp1: x_left = x_right + d). doffs = sign·(c_other − c_ref)
+    with c the principal-point coordinate along the axis.
+    """
 
     focal_px: float
     baseline_m: float
     doffs_px: float
-    right: str | None
+    right: str | None = None
+    axis: Literal["x", "y"] = "x"
+    sign: int = 1
 
     def depth_to_disparity(self, depth: np.ndarray) -> np.ndarray:
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -584,47 +593,56 @@ class StereoPair:
             s = disparity + self.doffs_px
             return np.where(s > 0, self.focal_px * self.baseline_m / s, np.nan)
 
+    def to_json(self) -> dict:
+        return {"focal_px": self.focal_px, "baseline_m": self.baseline_m, "doffs_px": self.doffs_px,
+                "other_camera": self.right, "axis": self.axis, "sign": self.sign,
+                "convention": f"Z = f B / (d + doffs); {'u' if self.axis == 'x' else 'v'}_other = "
+                              f"{'u' if self.axis == 'x' else 'v'} {'-' if self.sign > 0 else '+'} d"}
 
-def rectified_pair(left, right, tol: float = 1e-6) -> StereoPair:
-    """The pair (left, right) of PinholeCameras if it is in the stereo normal case: the same
-    rotation, the same fx, fy, cy and skew, and the right centre on the left camera's +x axis.
+
+def rectified_pair(reference, other, tol: float = 1e-6) -> StereoPair:
+    """The pair of PinholeCameras if it is in the stereo normal case, horizontal or vertical:
+    the same rotation, the same focal lengths and skew, the same principal-point coordinate
+    across the baseline, and the other centre on the reference camera's x axis (or y axis).
     UserError naming the first condition that fails."""
-    name = f"cameras {left.id} and {right.id} are not a rectified pair"
-    if not np.allclose(left.R, right.R, atol=tol):
-        angle = math.degrees(math.acos(np.clip((np.trace(left.R @ right.R.T) - 1) / 2, -1, 1)))
+    name = f"cameras {reference.id} and {other.id} are not a rectified pair"
+    if not np.allclose(reference.R, other.R, atol=tol):
+        angle = math.degrees(math.acos(np.clip((np.trace(reference.R @ other.R.T) - 1) / 2, -1, 1)))
         raise UserError(f"{name}: their rotations differ by {angle:.4g}° (rectify them first)", path="--right")
-    Kl, Kr = left.K, right.K
-    for (i, j), what in (((0, 0), "fx"), ((1, 1), "fy"), ((1, 2), "cy"), ((0, 1), "skew")):
-        if abs(Kl[i, j] - Kr[i, j]) > tol * max(1.0, abs(Kl[i, j])):
-            raise UserError(f"{name}: {what} differs ({Kl[i, j]:.6g} vs {Kr[i, j]:.6g})", path="--right")
-    if (left.width, left.height) != (right.width, right.height):
+    if (reference.width, reference.height) != (other.width, other.height):
         raise UserError(f"{name}: image sizes differ", path="--right")
-    b = left.R @ (right.C - left.C)  # the right centre in the left camera frame
+    b = reference.R @ (other.C - reference.C)  # the other centre in the reference camera frame
     B = float(np.linalg.norm(b))
-    if B == 0 or abs(b[1]) > tol * B * 1e3 or abs(b[2]) > tol * B * 1e3:
-        raise UserError(f"{name}: the baseline in the left camera frame is {np.round(b, 6).tolist()} m, "
-                        "not along its x axis", path="--right")
-    if b[0] < 0:
-        raise UserError(f"{name}: {right.id} is to the left of {left.id} (swap --camera and --right)",
-                        path="--right")
-    return StereoPair(float(Kl[0, 0]), B, float(Kr[0, 2] - Kl[0, 2]), right.id)
+    if B == 0:
+        raise UserError(f"{name}: they have the same centre (no baseline)", path="--right")
+    k = int(np.argmax(np.abs(b)))
+    if k == 2 or np.abs(np.delete(b, k)).max() > 1e-6 * B:
+        raise UserError(f"{name}: the baseline in the {reference.id} frame is {np.round(b, 6).tolist()} m, not "
+                        "along its x axis (horizontal pair) or y axis (vertical pair)", path="--right")
+    Kr, Ko = reference.K, other.K
+    across = (1, 2) if k == 0 else (0, 2)  # the principal-point coordinate that must agree
+    for (i, j), what in (((0, 0), "fx"), ((1, 1), "fy"), ((0, 1), "skew"), (across, "cy" if k == 0 else "cx")):
+        if abs(Kr[i, j] - Ko[i, j]) > tol * max(1.0, abs(Kr[i, j])):
+            raise UserError(f"{name}: {what} differs ({Kr[i, j]:.6g} vs {Ko[i, j]:.6g})", path="--right")
+    sign = 1 if b[k] > 0 else -1
+    c = (0, 2) if k == 0 else (1, 2)
+    return StereoPair(float(Kr[k, k]), B, float(sign * (Ko[c] - Kr[c])), other.id, "x" if k == 0 else "y", sign)
 
 
 def non_occluded(ref: _Reference, pair: StereoPair, disparity_gt: np.ndarray, tolerance: float = 1.0) -> np.ndarray:
-    """(H, W) bool: left pixels seen by the right camera — the left-right check of the truth
-    disparities: x_r = round(x − d) inside the image and |d_right(x_r) − d| ≤ tolerance."""
-    right_depth = ref.depth(pair.right)
-    d_right = pair.depth_to_disparity(right_depth)
+    """(H, W) bool: reference pixels the other camera sees — the left-right check of the truth
+    disparities: w' = round(w − sign·d) inside the image and |d_other(w') − d| ≤ tolerance."""
+    d_other = pair.depth_to_disparity(ref.depth(pair.right))
     H, W = disparity_gt.shape
     v, u = np.mgrid[0:H, 0:W]
+    w, size = (u, W) if pair.axis == "x" else (v, H)
     with np.errstate(invalid="ignore"):
-        xr = np.round(u - disparity_gt)
-    inside = np.isfinite(xr) & (xr >= 0) & (xr <= W - 1)
-    xr_i = np.where(inside, xr, 0).astype(np.int64)
-    dr = d_right[v, xr_i]
+        w2 = np.round(w - pair.sign * disparity_gt)
+    inside = np.isfinite(w2) & (w2 >= 0) & (w2 <= size - 1)
+    w2 = np.where(inside, w2, 0).astype(np.int64)
+    d2 = d_other[v, w2] if pair.axis == "x" else d_other[w2, u]
     with np.errstate(invalid="ignore"):
-        ok = inside & np.isfinite(dr) & (np.abs(dr - disparity_gt) <= tolerance)
-    return ok
+        return inside & np.isfinite(d2) & (np.abs(d2 - disparity_gt) <= tolerance)
 
 
 def _evaluate_disparity(ref: _Reference, recon: Reconstruction, s: Settings) -> Evaluation:
@@ -655,9 +673,8 @@ def _evaluate_disparity(ref: _Reference, recon: Reconstruction, s: Settings) -> 
         note += f"; nonocc = also seen by {pair.right} (left-right check of the truth, 1 px)"
     else:
         note += "; nonocc needs --right (no occlusion mask without the right camera)"
-    figures: dict = {"middlebury": {"note": note, "focal_px": pair.focal_px, "baseline_m": pair.baseline_m,
-                                    "doffs_px": pair.doffs_px, "right": pair.right,
-                                    "masks": {k: em.disparity_metrics(disparity, d_gt, m) for k, m in mb_masks.items()}}}
+    mb = {k: em.disparity_metrics(disparity, d_gt, m) for k, m in mb_masks.items()}
+    figures: dict = {"middlebury": {"note": note, "pair": pair.to_json(), "masks": mb}}
     pictures: dict = {}
     depth = pair.disparity_to_depth(disparity)
     scale_length = _scale_length(ref, s)
@@ -709,10 +726,12 @@ def _evaluate_normals(ref: _Reference, recon: Reconstruction, s: Settings) -> Ev
 
 def _evaluate_surface_file(ref: _Reference, recon: Reconstruction, s: Settings) -> Evaluation:
     data = read_surface(recon.path, need_faces=recon.kind == "mesh")
-    faces = data.faces if recon.kind == "mesh" else None
-    points = data.points
-    if recon.kind == "cloud" and data.faces is not None:
-        points = np.unique(points, axis=0)
+    points, faces = data.points, None
+    if data.faces is not None:
+        # one point per position: STL files repeat every vertex for each of its faces
+        points, inverse = np.unique(points, axis=0, return_inverse=True)
+        if recon.kind == "mesh":
+            faces = inverse.reshape(-1)[data.faces]
     g, g_rule = _tolerance(ref, s)
     threshold, t_rule = _threshold(s, g)
     if s.threshold is None:
@@ -769,7 +788,8 @@ def evaluate(dataset_dir: str | Path, reconstruction: Reconstruction, camera: st
         "scene": ref.ds.manifest["scene"]["name"],
         "camera": ref.camera_id,
         "input": {"kind": reconstruction.kind, "file": str(path), "format": path.suffix.lower().lstrip("."),
-                  **{k: v for k, v in asdict(reconstruction).items() if k not in ("kind", "path") and v is not None},
+                  **{k: v for k, v in asdict(reconstruction).items() if k not in ("kind", "path") and v is not None
+                     and (reconstruction.kind == "normals" or k not in ("frame", "convention"))},
                   **result.report["input"]},
         "parameters": asdict(settings),
         "figures": result.report["figures"],

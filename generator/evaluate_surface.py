@@ -7,7 +7,8 @@
 - :func:`roughness`: distance of each point to the least-squares plane of its neighbours within
   a kernel radius, the point itself excluded (CloudCompare's definition, seed 002 §5.2).
 - :func:`self_intersecting_faces`: which triangles of a mesh intersect another one of it.
-- :func:`border_points`: the border of a point cloud (for the registration of seed 003).
+- :func:`boundary_points`, :func:`border_points`: the boundary of a point cloud and the band
+  within a width of it (removed before the registration of seed 003).
 
 Points are (N, 3) float64 arrays, world frame, metres, throughout.
 """
@@ -241,7 +242,7 @@ class TriangleMeshDistance:
 
     def _query_chunk(self, p, best_d2, best_q, best_piece) -> None:
         n_pieces = len(self._pa)
-        k = min(8, n_pieces)
+        k = min(16, n_pieces)
         todo = np.arange(len(p))
         while len(todo):
             dist, nn = self._tree.query(p[todo], k=k, workers=-1)
@@ -266,7 +267,7 @@ class TriangleMeshDistance:
             # every piece not yet examined lies at least (k-th centre distance − r) away
             bound = np.maximum(dist[:, -1] - self.piece_radius, 0.0) ** 2
             todo = todo[bound < best_d2[todo]]
-            k = min(k * 4, n_pieces)
+            k = min(k * 2, n_pieces)
 
 
 # --------------------------------------------------------------------------------------------
@@ -482,21 +483,14 @@ def roughness(points: np.ndarray, radius: float, query: np.ndarray | None = None
     return out
 
 
-def border_points(points: np.ndarray, width: float) -> np.ndarray:
-    """(N,) bool: the points within about ``width`` of the cloud's border.
-
-    A point is on the border when its neighbours within ρ = √2·width, projected onto their
-    best plane, leave an angular gap wider than 90° around it (or when it has fewer than 3
-    neighbours). For a densely sampled surface with a straight edge that is exactly the
-    points closer than ``width`` to the edge: a point at distance s sees a gap of
-    2·acos(s/ρ), which exceeds 90° iff s < ρ/√2.
-    """
+def boundary_points(points: np.ndarray, radius: float) -> np.ndarray:
+    """(N,) bool: the points on the boundary of a sampled surface — their neighbours within
+    ``radius``, projected onto their best plane, leave an angular gap wider than 90° around
+    them (PCL's boundary estimation), or they have fewer than 3 neighbours."""
     points = np.asarray(points, dtype=np.float64)
     n = len(points)
-    if width <= 0 or n == 0:
-        return np.zeros(n, dtype=bool)
     query = np.arange(n)
-    owner, neighbour = _neighbourhoods(points, math.sqrt(2.0) * width, query)
+    owner, neighbour = _neighbourhoods(points, radius, query)
     offsets = points[neighbour] - points[owner]
     count, _, vectors = _local_frames(offsets, owner, n)
     e1, e2 = vectors[owner, :, 2], vectors[owner, :, 1]
@@ -506,13 +500,37 @@ def border_points(points: np.ndarray, width: float) -> np.ndarray:
     gap = np.zeros(n)
     if len(owner_s):
         same = owner_s[1:] == owner_s[:-1]
-        inner = np.where(same, np.diff(angle_s), 0.0)
-        np.maximum.at(gap, owner_s[1:], inner)
-        first = np.r_[True, ~same]
-        last = np.r_[~same, True]
-        wrap = 2.0 * math.pi - (angle_s[last] - angle_s[first])
-        np.maximum.at(gap, owner_s[last], wrap)
+        np.maximum.at(gap, owner_s[1:], np.where(same, np.diff(angle_s), 0.0))
+        first, last = np.r_[True, ~same], np.r_[~same, True]
+        np.maximum.at(gap, owner_s[last], 2.0 * math.pi - (angle_s[last] - angle_s[first]))
     return (count < 3) | (gap > math.pi / 2)
+
+
+BOUNDARY_SPACINGS = 3.0
+
+
+def border_points(points: np.ndarray, width: float, boundary_radius: float | None = None) -> np.ndarray:
+    """(N,) bool: the points within ``width`` of the cloud's boundary (seed 003 removes "a
+    2.5 mm border" before registering).
+
+    The boundary points are found by :func:`boundary_points` with a radius of 3 × the median
+    point spacing (or ``boundary_radius``); the border is every point at most ``width`` from
+    one of them.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    n = len(points)
+    if width <= 0 or n == 0:
+        return np.zeros(n, dtype=bool)
+    if boundary_radius is None:
+        spacing = median_spacing(points)
+        if not math.isfinite(spacing):
+            return np.ones(n, dtype=bool)
+        boundary_radius = BOUNDARY_SPACINGS * spacing
+    edge = boundary_points(points, boundary_radius)
+    if not edge.any():
+        return edge
+    d, _ = cKDTree(points[edge]).query(points, k=1, workers=-1)
+    return d <= width * (1 + 1e-12)
 
 
 # --------------------------------------------------------------------------------------------

@@ -363,6 +363,39 @@ def _pair_outputs(root: Path, pair, truth: dict[str, dict[str, str]]) -> list[tu
     return out
 
 
+def _coverage(root: Path, cams: list[PinholeCamera], truth: dict[str, dict[str, str]],
+              points_per_camera: int = 4000, tolerance: float = 1e-3) -> dict:
+    """How many of ``cams`` see each surface point: points sampled from every camera's ground-
+    truth positions; a camera sees a point when it projects inside its image and its own truth
+    depth at that pixel (nearest) equals the point's depth within ``tolerance`` (relative)."""
+    from . import networks
+
+    rng = np.random.default_rng(0)
+    depth = {c.id: io.read_exr(root / truth[c.id]["depth"])["Z"] for c in cams}
+    samples = []
+    for c in cams:
+        ch = io.read_exr(root / truth[c.id]["position"])
+        P = np.stack([ch["X"], ch["Y"], ch["Z"]], -1).reshape(-1, 3)
+        P = P[np.isfinite(P).all(axis=1)]
+        if len(P):
+            samples.append(P[rng.choice(len(P), min(points_per_camera, len(P)), replace=False)])
+    X = np.concatenate(samples) if samples else np.zeros((0, 3))
+    counts = np.zeros(len(X), dtype=int)
+    for c in cams:
+        uv = c.project(X)
+        z = c.world_to_camera(X)[:, 2]
+        u, v = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
+        inside = (z > 0) & (u >= 0) & (u < c.width) & (v >= 0) & (v < c.height)
+        seen = np.zeros(len(X), dtype=bool)
+        zd = depth[c.id][v[inside], u[inside]]
+        seen[inside] = np.abs(zd - z[inside]) <= tolerance * z[inside]
+        counts += seen
+    return {"points": int(len(X)), "share_seen_by_3": networks.coverage(counts, 3),
+            "histogram": {str(k): int((counts == k).sum()) for k in range(int(counts.max(initial=0)) + 1)},
+            "rule": f"points sampled from each camera's truth positions ({points_per_camera} per camera, seed 0); "
+                    f"seen: inside the image and the camera's own truth depth there within {tolerance} relative"}
+
+
 def _write_block_tables(root: Path, block, cameras: dict[str, PinholeCamera]) -> list[str]:
     """Sweep tables, the panorama plan and the pair table of one block; their relative paths."""
     from . import networks
@@ -479,7 +512,7 @@ def _inputs_sha(scene: cfg.Scene) -> dict[str, str]:
     geometry["meshes"] = meshes
     whole = {"scene": data, "meshes": meshes}
     truth = _sha256(json.dumps(geometry, sort_keys=True).encode())
-    return {"truth": truth, "pair": truth,
+    return {"truth": truth, "pair": truth, "coverage": truth,
             "shot": _sha256(json.dumps(whole, sort_keys=True).encode())}
 
 
@@ -632,10 +665,11 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     seeds = unit_seeds(shots, packable, scene.render.seed)
 
     point_lights = {light.id: np.array(light.position) for light in scene.lights if isinstance(light, cfg.PointLight)}
+    panoramas = [b for b in scene.acquisition if isinstance(b, cfg.PanoramaBlock)]
     jobs = ([("truth", cam_id) for cam_id in cameras] + [("pair", p) for _, p in pairs]
-            + [("shot", u) for u in units])
+            + [("coverage", b) for b in panoramas] + [("shot", u) for u in units])
     ds.keep_only({f"truth/{c}" for c in cameras} | {f"pair/{p.name}" for _, p in pairs}
-                 | {_unit_job(u) for u in units}, static)
+                 | {f"coverage/{b.id}" for b in panoramas} | {_unit_job(u) for u in units}, static)
     packed = {s.id: [t.id for t in u] for u in units if len(u) > 1 for s in u}
     ds.shots = [dict(s.manifest_entry(), seed=seeds[s.id], **({"packed_with": packed[s.id]} if s.id in packed else {}))
                 for s in shots]
@@ -691,6 +725,17 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                                              point_lights, layers)
                     writer.submit(job_id, lambda outputs=outputs: _write_outputs(root, outputs),
                                   f"truth {cam.id}: {cam.width}×{cam.height} px in %.2f s", t0)
+            elif kind == "coverage":
+                block = item
+                job_id = f"coverage/{block.id}"
+                if not ds.done(job_id):
+                    writer.drain(block=True)  # the block's truth is on disk
+                    rel = f"tables/{block.id}_coverage.json"
+                    report = _coverage(root, [cameras[c] for c in block_cameras(block)], ds.truth)
+                    writer.submit(job_id, lambda rel=rel, report=report: _write_outputs(
+                        root, [(rel, io.write_json, report)]), f"coverage {block.id}: %.2f s", t0)
+                    log.info("coverage %s: %.1f %% of the surface seen by >= 3 cameras", block.id,
+                             100 * report["share_seen_by_3"])
             elif kind == "pair":
                 pair = item
                 job_id = f"pair/{pair.name}"

@@ -199,3 +199,24 @@ def test_sweep_tables_and_pairs(tmp_path):
     pairs = json.loads((tmp_path / "tables/bs_pairs.json").read_text())
     assert len(pairs["rows"]) == 6  # 4 cameras → 6 pairs
     assert sum(map(sum, pairs["bins"][0]["counts"])) == 6
+
+
+def test_panorama_plan_and_coverage(tmp_path, mitsuba):
+    """The planner's stations see (almost) every surface point of the object from >= 3 cameras."""
+    data = _base(objects=[{"id": "crate", "shape": "box", "center": [0, 0, 0.1], "size": [0.3, 0.2, 0.2]}],
+                 lights=[{"id": "room", "type": "ambient", "radiance": 1.0}],
+                 # the paper's 8 mm lens on a sensor of 80 × 60 pixels of 105.6 µm (a 5 MP sensor binned)
+                 acquisition=[{"id": "pano", "type": "panorama_steps", "sigma_z": 0.02, "focal_mm": 8.0,
+                               "pixel_pitch_um": 105.6, "step": 0.12, "object_width": 0.6, "object_height": 0.2,
+                               "center": [0, 0, 0.1], "rings": 2, "resolution": [80, 60],
+                               "shots": [{"id": "img", "lights": ["room"]}]}])
+    data["render"] = {"spp": 4, "max_depth": 2, "seed": 0}
+    path = tmp_path / "pano.yaml"
+    path.write_text(yaml.safe_dump(data))
+    ds = dataset.load(render_dataset(path, tmp_path / "pano"))
+    plan = (ds.root / "tables/pano_plan.txt").read_text()
+    assert "Z" in plan and len(ds.cameras) >= 6
+    report = json.loads((ds.root / "tables/pano_coverage.json").read_text())
+    assert report["points"] > 1000
+    print(f"panorama: {len(ds.cameras)} cameras, {100 * report['share_seen_by_3']:.1f} % seen by >= 3")
+    assert report["share_seen_by_3"] > 0.95
