@@ -62,14 +62,14 @@ class Shot:
         """What the Mitsuba scene depends on: the lights on, the projector on, the objects in view."""
         return (self.lights, self.projector, self.objects)
 
-    def manifest_entry(self) -> dict:
+    def manifest_entry(self, focus_distance: float | None = None) -> dict:
         projector = None
         if self.projector is not None and self.frame is not None:
             f = self.frame
             projector = {**dict(f.info), "id": self.projector, "pattern": f.name, "frame": f.id, "index": f.index,
                          "bit": f.bit, "axis": f.axis, "inverse": f.inverse, "kind": f.kind}
         return {"id": self.id, "camera": self.camera, "block": self.block, "lights": list(self.lights),
-                "projector": projector, "focus_distance": None,
+                "projector": projector, "focus_distance": focus_distance,
                 "images": {"exr": f"images/{self.id}.exr", "png": f"images/{self.id}.png"}}
 
 
@@ -132,6 +132,19 @@ def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
             out.append(cam(f"{block.id}_{k:02d}", R @ Q, a + Q.T @ (C - a)))
     elif isinstance(block, cfg.PhotometricBlock):
         out = [cam(f"{block.id}_cam", *block.pose.world_to_camera())]
+    elif isinstance(block, cfg.FocusSequenceBlock):
+        from .camera import ThinLens
+
+        R, C = block.pose.world_to_camera()
+        for k, focus in enumerate(focus_distances(block)):
+            lens = ThinLens(block.focal_mm, block.f_number, float(focus), block.pixel_pitch_um)
+            Kk = K.copy()
+            if block.breathing:  # the principal distance follows the focus: f_px = v / p
+                Kk[0, 0] = Kk[1, 1] = lens.image_distance / (block.pixel_pitch_um * 1e-6)
+            cid = f"{block.id}_{k:02d}"
+            out.append((cid, PinholeCamera(cid, intr.width, intr.height, Kk, R, C, lens)))
+        if block.all_in_focus:
+            out.append(cam(f"{block.id}_aif", R, C))
     elif isinstance(block, cfg.BaselineSweepBlock):
         base = PinholeCamera(f"{block.id}_base", intr.width, intr.height, K, *block.base.world_to_camera())
         partners = networks.baseline_sweep(base, sweep_target(block), baselines=block.baselines,
@@ -139,6 +152,13 @@ def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
                                            prefix=f"{block.id}_b")
         out = [(base.id, base)] + [(c.id, c) for c in partners]
     return dict(out)
+
+
+def focus_distances(block: cfg.FocusSequenceBlock) -> np.ndarray:
+    """(count,) focus distances (camera z, metres), near to far, evenly in depth or in diopters."""
+    if block.spacing == "diopters":
+        return 1.0 / np.linspace(1.0 / block.near, 1.0 / block.far, block.count)
+    return np.linspace(block.near, block.far, block.count)
 
 
 def sweep_target(block) -> np.ndarray:

@@ -42,6 +42,53 @@ CAMERA_PRESETS: dict[str, Intrinsics] = {
 }
 
 
+@dataclass(frozen=True)
+class ThinLens:
+    """A thin lens in front of the pinhole model: aperture disk in the camera z = 0 plane, sharp
+    plane at camera z = ``focus_distance`` (Mitsuba's thinlens definitions, ../shared/MITSUBA.md).
+
+    focal_mm, pixel_pitch_um : the physical lens and pixel; f_number = focal / aperture diameter.
+    """
+
+    focal_mm: float
+    f_number: float
+    focus_distance: float
+    pixel_pitch_um: float
+
+    @property
+    def aperture_diameter(self) -> float:
+        """Metres."""
+        return self.focal_mm * 1e-3 / self.f_number
+
+    @property
+    def aperture_radius(self) -> float:
+        return self.aperture_diameter / 2
+
+    @property
+    def image_distance(self) -> float:
+        """v = f·s/(s − f), metres: where the sharp image of the focus plane forms."""
+        f = self.focal_mm * 1e-3
+        return f * self.focus_distance / (self.focus_distance - f)
+
+    def coc_px(self, depth: np.ndarray, f_px: float) -> np.ndarray:
+        """Signed circle-of-confusion diameter in pixels at camera depth ``depth`` (metres):
+        c = A·f_px·(1/s − 1/z) — positive behind the sharp plane (z > s), negative in front.
+
+        A point at depth z images as a uniform disk of this diameter around its pinhole
+        projection (measured: MITSUBA.md). With f_px = v/p it equals the textbook
+        c = A·|z − s|/z · f/(s − f) / p (FORMATS.md).
+        """
+        z = np.asarray(depth, dtype=np.float64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self.aperture_diameter * f_px * (1.0 / self.focus_distance - 1.0 / z)
+
+    def to_json(self) -> dict:
+        return {"model": "thin lens", "focal_mm": self.focal_mm, "f_number": self.f_number,
+                "aperture_diameter_m": self.aperture_diameter, "focus_distance_m": self.focus_distance,
+                "focus_convention": "the sharp plane is camera z = focus_distance",
+                "pixel_pitch_um": self.pixel_pitch_um, "image_distance_m": self.image_distance}
+
+
 @dataclass(frozen=True, eq=False)
 class PinholeCamera:
     """A calibrated pinhole camera.
@@ -65,12 +112,18 @@ class PinholeCamera:
     K: np.ndarray
     R: np.ndarray
     C: np.ndarray
+    # A thin lens (defocus); None: a pinhole.
+    lens: ThinLens | None = None
 
     @classmethod
     def from_config(cls, cfg: CameraConfig) -> PinholeCamera:
         intr = cfg.intrinsics.explicit()
         R, C = cfg.pose.world_to_camera()
-        return cls(cfg.id, intr.width, intr.height, intr.matrix, R, C)
+        lens = getattr(cfg, "lens", None)
+        thin = None
+        if lens is not None:
+            thin = ThinLens(lens.focal_mm, lens.resolved_f_number, lens.focus_distance, lens.pixel_pitch_um)
+        return cls(cfg.id, intr.width, intr.height, intr.matrix, R, C, thin)
 
     @property
     def t(self) -> np.ndarray:
@@ -108,7 +161,10 @@ class PinholeCamera:
         height = max(1, round(self.height * factor))
         sx, sy = width / self.width, height / self.height
         S = np.array([[sx, 0, 0.5 * sx - 0.5], [0, sy, 0.5 * sy - 0.5], [0, 0, 1]])
-        return PinholeCamera(self.id, width, height, S @ self.K, self.R, self.C)
+        lens = self.lens
+        if lens is not None:  # the same sensor area with fewer, larger pixels
+            lens = ThinLens(lens.focal_mm, lens.f_number, lens.focus_distance, lens.pixel_pitch_um / sx)
+        return PinholeCamera(self.id, width, height, S @ self.K, self.R, self.C, lens)
 
     def to_json(self) -> dict:
         """The camera file's content (cameras/<id>.json)."""
@@ -123,6 +179,7 @@ class PinholeCamera:
             "C": (self.C + 0.0).tolist(),
             "P": (self.P + 0.0).tolist(),
             "distortion": {"model": "none", "coefficients": []},
+            **({"lens": self.lens.to_json()} if self.lens is not None else {}),
             "conventions": {
                 "camera_frame": "x right, y down, z forward (OpenCV)",
                 "pixel_origin": "(0, 0) is the centre of the top-left pixel",
@@ -134,5 +191,8 @@ class PinholeCamera:
 
     @classmethod
     def from_json(cls, data: dict) -> PinholeCamera:
+        lens = data.get("lens")
+        thin = None if lens is None else ThinLens(lens["focal_mm"], lens["f_number"], lens["focus_distance_m"],
+                                                  lens["pixel_pitch_um"])
         return cls(data["id"], int(data["width"]), int(data["height"]), np.array(data["K"], dtype=float),
-                   np.array(data["R"], dtype=float), np.array(data["C"], dtype=float))
+                   np.array(data["R"], dtype=float), np.array(data["C"], dtype=float), thin)

@@ -537,12 +537,42 @@ def _check_rotation(fail, key: str, R: np.ndarray) -> None:
 
 
 @dataclass(frozen=True, kw_only=True)
+class LensConfig:
+    """A thin lens: defocus blur around the pinhole model the intrinsics define.
+
+    Give the aperture as ``f_number`` or ``aperture_mm`` (diameter). ``focus_distance`` is the
+    sharp plane's camera z (metres), as in Mitsuba's thinlens.
+    """
+
+    focal_mm: float
+    focus_distance: float
+    pixel_pitch_um: float
+    f_number: float | None = None
+    aperture_mm: float | None = None
+
+    def _check(self, fail) -> None:
+        _positive(fail, "focal_mm", self.focal_mm)
+        _positive(fail, "pixel_pitch_um", self.pixel_pitch_um)
+        if (self.f_number is None) == (self.aperture_mm is None):
+            fail(None, "give exactly one of f_number or aperture_mm")
+        _positive(fail, "f_number", self.f_number)
+        _positive(fail, "aperture_mm", self.aperture_mm)
+        if not self.focus_distance > self.focal_mm * 1e-3:
+            fail("focus_distance", f"must exceed the focal length ({self.focal_mm} mm), got {self.focus_distance} m")
+
+    @property
+    def resolved_f_number(self) -> float:
+        return self.f_number if self.f_number is not None else self.focal_mm / self.aperture_mm
+
+
+@dataclass(frozen=True, kw_only=True)
 class CameraConfig:
-    """A pinhole camera: id, intrinsics and pose."""
+    """A camera: id, intrinsics and pose, and an optional thin lens (defocus)."""
 
     id: str
     intrinsics: Intrinsics
     pose: Pose
+    lens: LensConfig | None = None
 
     def _check(self, fail) -> None:
         _check_id(fail, self.id)
@@ -825,8 +855,39 @@ class PanoramaBlock(_Block):
             fail("rings", f"must be within 1..20, got {self.rings}")
 
 
+@dataclass(frozen=True, kw_only=True)
+class FocusSequenceBlock(_Block):
+    """``count`` images from one pose focused from ``near`` to ``far`` (camera z, metres), evenly
+    in depth or in diopters (1/z), plus an all-in-focus pinhole reference ``<id>_aif``.
+
+    ``breathing``: the principal distance follows the focus as a real lens does, f_px = v/p with
+    v = f·s/(s − f); then every image has its own K. Otherwise every image keeps ``intrinsics``.
+    """
+
+    type: Literal["focus_sequence"]
+    pose: Pose
+    focal_mm: float
+    f_number: float
+    pixel_pitch_um: float
+    near: float
+    far: float
+    count: int = 20
+    spacing: Literal["depth", "diopters"] = "depth"
+    breathing: bool = False
+    all_in_focus: bool = True
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        for key in ("focal_mm", "f_number", "pixel_pitch_um", "near", "far"):
+            _positive(fail, key, getattr(self, key))
+        if not self.far > self.near > self.focal_mm * 1e-3:
+            fail("far", f"expected far > near > the focal length, got near {self.near}, far {self.far}")
+        if not 2 <= self.count <= 1000:
+            fail("count", f"must be within 2..1000, got {self.count}")
+
+
 Block = (StationsBlock | LinearBlock | TripletBlock | TurntableBlock | PhotometricBlock | BaselineSweepBlock
-         | DistanceSweepBlock | PanoramaBlock)
+         | DistanceSweepBlock | PanoramaBlock | FocusSequenceBlock)
 
 
 # --------------------------------------------------------------------------------------------
@@ -954,13 +1015,19 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 
 
 def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
-    mapping = {}
-    for key_node, value_node in node.value:
+    own = set()
+    for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue  # `<<: *anchor` merges keys in; the mapping's own keys may override them
         key = loader.construct_object(key_node, deep=deep)
-        if key in mapping:
+        if key in own:
             mark = key_node.start_mark
             raise UserError(f"line {mark.line + 1}: duplicate key {key!r}")
-        mapping[key] = loader.construct_object(value_node, deep=deep)
+        own.add(key)
+    loader.flatten_mapping(node)  # merged pairs first, own pairs after: the last one wins
+    mapping = {}
+    for key_node, value_node in node.value:
+        mapping[loader.construct_object(key_node, deep=deep)] = loader.construct_object(value_node, deep=deep)
     return mapping
 
 

@@ -63,6 +63,8 @@ class Dataset:
             return np.stack([ch["X"], ch["Y"], ch["Z"]], axis=-1)
         if set(ch) == {"u", "v"}:  # projector_<id>_uv: (H, W, 2) projector pixels, NaN = not lit
             return np.stack([ch["u"], ch["v"]], axis=-1)
+        if set(ch) == {"coc", "coc_signed"}:  # (H, W, 2): diameter, signed diameter (pixels)
+            return np.stack([ch["coc"], ch["coc_signed"]], axis=-1)
         (only,) = ch.values()
         return only
 

@@ -44,8 +44,13 @@ def register_pinhole_sensor(mi, dr) -> None:
 
         def __init__(self, props):
             super().__init__(props)
-            self._m = np.array([props[f"m{i}"] for i in range(9)], dtype=np.float64).reshape(3, 3)
+            self._kinv = np.array([props[f"k{i}"] for i in range(9)], dtype=np.float64).reshape(3, 3)
+            self._rt = np.array([props[f"r{i}"] for i in range(9)], dtype=np.float64).reshape(3, 3)
             self._c = np.array([props[f"c{i}"] for i in range(3)], dtype=np.float64)
+            # Thin lens (../shared/MITSUBA.md, as Mitsuba's thinlens): aperture disk of this radius
+            # in the camera z = 0 plane, sharp plane at camera z = focus; radius 0 is a pinhole.
+            self._lens_radius = float(props.get("lens_radius", 0.0))
+            self._focus = float(props.get("focus_distance", 1.0))
 
         def sample_ray(self, time, wavelength_sample, position_sample, aperture_sample, active=True):
             size = self.film().crop_size()
@@ -53,11 +58,21 @@ def register_pinhole_sensor(mi, dr) -> None:
             # Film sample in [0, 1]² of the crop window → OpenCV pixel coordinates (centres at i).
             u = position_sample.x * size[0] + offset[0] - 0.5
             v = position_sample.y * size[1] + offset[1] - 0.5
-            M = mi.Matrix3f(self._m.astype(np.float32))
+            Kinv = mi.Matrix3f(self._kinv.astype(np.float32))
+            Rt = mi.Matrix3f(self._rt.astype(np.float32))
             C = mi.Point3f(*[float(c) for c in self._c])
-            dr.make_opaque(M, C)
-            d = M @ mi.Vector3f(u, v, 1.0)
-            ray = mi.Ray3f(o=C, d=dr.normalize(d), time=time, wavelengths=mi.Color0f())
+            dr.make_opaque(Kinv, Rt, C)
+            d_cam = Kinv @ mi.Vector3f(u, v, 1.0)  # camera frame, z = 1
+            if self._lens_radius > 0:
+                radius, focus = mi.Float(self._lens_radius), mi.Float(self._focus)
+                dr.make_opaque(radius, focus)
+                disk = mi.warp.square_to_uniform_disk_concentric(aperture_sample) * radius
+                a = mi.Vector3f(disk.x, disk.y, 0.0)
+                d_cam = d_cam * focus - a  # through the pixel's point on the sharp plane
+                o = C + Rt @ a
+            else:
+                o = C
+            ray = mi.Ray3f(o=mi.Point3f(o), d=dr.normalize(Rt @ d_cam), time=time, wavelengths=mi.Color0f())
             return ray, mi.Spectrum(1.0)
 
         def bbox(self):
@@ -76,8 +91,9 @@ def sensor_dict(camera: PinholeCamera, spp: int, sampler: str, use_builtin: bool
     film = {"type": "hdrfilm", "width": W, "height": H, "rfilter": {"type": "box"},
             "pixel_format": "rgb", "component_format": "float32"}
     sampler_dict = {"type": sampler, "sample_count": spp}
+    lens = getattr(camera, "lens", None)
     if use_builtin is None:
-        use_builtin = camera.fx_equals_fy
+        use_builtin = camera.fx_equals_fy and lens is None
     if use_builtin:
         K, R, C = camera.K, camera.R, camera.C
         to_world = np.eye(4)
@@ -95,10 +111,13 @@ def sensor_dict(camera: PinholeCamera, spp: int, sampler: str, use_builtin: bool
             "film": film,
             "sampler": sampler_dict,
         }
-    M = camera.R.T @ np.linalg.inv(camera.K)
     out = {"type": "plasterbench_pinhole", "film": film, "sampler": sampler_dict}
-    out.update({f"m{i}": float(v) for i, v in enumerate(M.ravel())})
+    out.update({f"k{i}": float(v) for i, v in enumerate(np.linalg.inv(camera.K).ravel())})
+    out.update({f"r{i}": float(v) for i, v in enumerate(camera.R.T.ravel())})
     out.update({f"c{i}": float(v) for i, v in enumerate(camera.C)})
+    if lens is not None:
+        out["lens_radius"] = float(lens.aperture_radius)
+        out["focus_distance"] = float(lens.focus_distance)
     return out
 
 

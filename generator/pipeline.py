@@ -183,6 +183,10 @@ def _truth_outputs(mi, dr, mi_scene, cam, n_objects, projectors, point_lights, l
     out = [(layers[name], writer, maps[name]) for name, (_, writer) in TRUTH_LAYERS.items()]
     out.append((layers["discontinuity"], io.write_png,
                 np.where(discontinuity_mask(maps["depth"]), 255, 0).astype(np.uint8)))
+    if cam.lens is not None:  # circle of confusion: diameter and signed (+ behind the sharp plane)
+        signed = cam.lens.coc_px(maps["depth"], cam.K[0, 0]).astype(np.float32)
+        signed[~np.isfinite(maps["depth"])] = np.nan
+        out.append((layers["coc"], io.write_exr, {"coc": np.abs(signed), "coc_signed": signed}))
     lit_all = maps["mask"] > 0
     for pid, proj in projectors.items():
         uv = projector_pixels(proj, maps["position"])
@@ -671,8 +675,12 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     ds.keep_only({f"truth/{c}" for c in cameras} | {f"pair/{p.name}" for _, p in pairs}
                  | {f"coverage/{b.id}" for b in panoramas} | {_unit_job(u) for u in units}, static)
     packed = {s.id: [t.id for t in u] for u in units if len(u) > 1 for s in u}
-    ds.shots = [dict(s.manifest_entry(), seed=seeds[s.id], **({"packed_with": packed[s.id]} if s.id in packed else {}))
-                for s in shots]
+    def focus_of(cid: str) -> float | None:
+        lens = cameras[cid].lens
+        return None if lens is None else float(lens.focus_distance)
+
+    ds.shots = [dict(s.manifest_entry(focus_of(s.camera)), seed=seeds[s.id],
+                     **({"packed_with": packed[s.id]} if s.id in packed else {})) for s in shots]
     warps_of: dict[str, list] = {}  # shot id → [(rectified shot id, homography, (width, height))]
     for s in shots:
         for pair, rect_cam, H in rectified_of.get(s.camera, ()):
@@ -713,6 +721,8 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                 job_id = f"truth/{cam.id}"
                 layers = {name: f"truth/{cam.id}/{fname}" for name, (fname, _) in TRUTH_LAYERS.items()}
                 layers["discontinuity"] = f"truth/{cam.id}/discontinuity.png"
+                if cam.lens is not None:
+                    layers["coc"] = f"truth/{cam.id}/coc.exr"
                 for pid in projectors:
                     layers[f"projector_{pid}_uv"] = f"truth/{cam.id}/projector_{pid}_uv.exr"
                 for source in [*point_lights, *projectors]:
