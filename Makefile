@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test setup llvm clean
+.PHONY: demo test setup llvm chromium clean
 
 setup: $(STAMP)
 
@@ -28,7 +28,15 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/plasterbench render --preview
 
-test: $(STAMP)
+# The report test opens the page in headless Chromium (Debian's package) when it can be had.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	  echo "installing chromium (apt) for the report test"; \
+	  (apt-get install -y -q chromium >/dev/null 2>&1 || (apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null)) \
+	  || echo "warning: could not install chromium; the report's browser test will be skipped"; \
+	else echo "note: no chromium; the report's browser test will be skipped"; fi; }
+
+test: $(STAMP) chromium
 	$(BIN)/python -m pytest -q
 
 clean:

@@ -34,6 +34,8 @@ class Frame:
     axis: str | None = None
     inverse: bool = False
     kind: str = "texture"
+    # Frames in the pattern (1: a texture; more: a coded sequence).
+    sequence_length: int = 1
     # Generator extras a decoder needs (bits, stripe_px, n, step ...), as sorted (key, value) pairs.
     info: tuple = ()
 
@@ -98,10 +100,10 @@ def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
         rigs = networks.distance_sweep(block.target, block.direction, block.distances, block.rig_baseline,
                                        block.focal_mm, block.pixel_pitch_um, tuple(block.resolution),
                                        converge=block.converge, prefix=f"{block.id}_")
-        return {c.id: c for pair in rigs for c in pair}
+        return {c.id: c.scaled(block.preview_scale) if block.preview_scale != 1 else c for pair in rigs for c in pair}
     if isinstance(block, cfg.PanoramaBlock):
-        plan = panorama_plan(block)
-        return {c.id: c for c in plan.cameras}
+        plan = panorama_plan(block)  # planned at the full sensor; a preview only resamples the images
+        return {c.id: c.scaled(block.preview_scale) if block.preview_scale != 1 else c for c in plan.cameras}
     intr = block.intrinsics.explicit()
     K = intr.matrix
 
@@ -265,13 +267,22 @@ def render_units(shots: Sequence[Shot], packable: Callable[[Shot], bool], pack: 
     for shot in shots:
         last = units[-1] if units else None
         if (last is not None and len(last) < 3 and packable(shot) and packable(last[0])
-                and (last[0].camera, last[0].condition, last[0].block) == (shot.camera, shot.condition, shot.block)):
+                and (last[0].camera, last[0].condition, last[0].block) == (shot.camera, shot.condition, shot.block)
+                and _same_sequence_or_textures(last[0], shot)):
             last.append(shot)
         else:
             units.append([shot])
     if not pack:
         return [(s,) for unit in units for s in unit]
     return [tuple(u) for u in units]
+
+
+def _same_sequence_or_textures(a: Shot, b: Shot) -> bool:
+    """Frames of one sequence pack together, single textures pack together; never a mix (a
+    sequence keeps one exposure, set by its own first frame)."""
+    if a.pattern == b.pattern:
+        return True
+    return bool(a.frame and b.frame and a.frame.sequence_length == 1 and b.frame.sequence_length == 1)
 
 
 def unit_seeds(shots: Sequence[Shot], packable: Callable[[Shot], bool], base_seed: int) -> dict[str, int]:

@@ -29,8 +29,16 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--resolution-scale", type=float, help="scale every camera's image size (e.g. 0.25 for a preview)")
     r.add_argument("--preview", action="store_true",
                    help="a quick look: --resolution-scale 0.25 and --spp 16 unless given; output renders/<name>-preview/")
+    r.add_argument("--no-report", action="store_true", help="skip writing DIR/report/index.html")
     r.add_argument("--force", action="store_true", help="re-render everything; overwrite another scene's dataset")
     r.add_argument("--quiet", action="store_true", help="print only warnings and the dataset folder")
+
+    pl = sub.add_parser("plan", help="print the jobs a render would run, with the hash of each job's inputs")
+    pl.add_argument("scene", nargs="?", help="scene YAML file (default: scenes/benchmark.yaml)")
+    pl.add_argument("--spp", type=int)
+    pl.add_argument("--seed", type=int)
+    pl.add_argument("--resolution-scale", type=float)
+    pl.add_argument("--out", help="also say which jobs are already done in this dataset folder")
 
     v = sub.add_parser("validate", help="check a scene file; print a summary or the first error")
     v.add_argument("scene", help="scene YAML file")
@@ -39,10 +47,11 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("dataset", help="dataset folder")
 
     sub.add_parser("presets", help="list the named camera presets")
-    from . import evaluate_cli, patterns_cli
+    from . import evaluate_cli, patterns_cli, report_cli
 
     patterns_cli.add_parser(sub)
     evaluate_cli.add_parser(sub)
+    report_cli.add_parser(sub)
     return p
 
 
@@ -60,10 +69,23 @@ def _cmd_render(args) -> int:
     except Interrupted as exc:
         sys.stderr.write(f"{exc}\n")
         return 130
+    if not args.no_report:
+        from .report import write_report
+
+        page = write_report(root)
+        sys.stdout.write(f"report: {page}\n")
     sys.stdout.write(f"dataset written to {root}\n")
     if args.preview:
         scene = args.scene or "scenes/benchmark.yaml"
         sys.stdout.write(f"this was a preview; the full set: plasterbench render {scene}\n")
+    return 0
+
+
+def _cmd_plan(args) -> int:
+    from .pipeline import Overrides, plan_table
+
+    overrides = Overrides(spp=args.spp, resolution_scale=args.resolution_scale, seed=args.seed)
+    sys.stdout.write(plan_table(args.scene, overrides, args.out))
     return 0
 
 
@@ -117,14 +139,20 @@ def _cmd_patterns(args) -> int:
     return patterns_cli.run(args)
 
 
+def _cmd_report(args) -> int:
+    from . import report_cli
+
+    return report_cli.run(args)
+
+
 def _cmd_evaluate(args) -> int:
     from . import evaluate_cli
 
     return evaluate_cli.run(args)
 
 
-COMMANDS = {"render": _cmd_render, "validate": _cmd_validate, "info": _cmd_info, "presets": _cmd_presets,
-            "patterns": _cmd_patterns, "evaluate": _cmd_evaluate}
+COMMANDS = {"render": _cmd_render, "plan": _cmd_plan, "validate": _cmd_validate, "info": _cmd_info, "presets": _cmd_presets,
+            "patterns": _cmd_patterns, "evaluate": _cmd_evaluate, "report": _cmd_report}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -816,6 +816,8 @@ class DistanceSweepBlock(_Block):
     resolution: tuple[int, int] = (2448, 2048)
     converge: bool = False
     sigma_d_px: float = 1 / 3
+    # Set by --resolution-scale: the rig stays as planned, its images are resampled.
+    preview_scale: float = 1.0
 
     def _check(self, fail) -> None:
         super()._check(fail)
@@ -845,12 +847,16 @@ class PanoramaBlock(_Block):
     rings: int = 3
     resolution: tuple[int, int] = (2448, 2048)
     sigma_d_px: float = 1 / 3
+    # Set by --resolution-scale: the plan stays as for the full sensor, its images are resampled.
+    preview_scale: float = 1.0
 
     def _check(self, fail) -> None:
         super()._check(fail)
         for key in ("sigma_z", "focal_mm", "pixel_pitch_um", "step", "object_width", "sigma_d_px"):
             _positive(fail, key, getattr(self, key))
         _positive(fail, "object_height", self.object_height)
+        if any(not 1 <= r <= 65536 for r in self.resolution):
+            fail("resolution", f"expected [width, height] in pixels, got {list(self.resolution)}")
         if not 1 <= self.rings <= 20:
             fail("rings", f"must be within 1..20, got {self.rings}")
 
@@ -987,8 +993,8 @@ class Scene:
                     if oid not in objects:
                         fail(f"{where}.objects[{j}]", f"no object {oid!r}{did_you_mean(oid, objects)}")
                 for i, shot in enumerate(block.shots or ()):
-                    moving = [lid for lid in (shot.lights if shot.lights is not None else point_lights)
-                              if lid in point_lights]
+                    # omitted lights: a turntable takes the ambient lights only (acquisition.expand)
+                    moving = [lid for lid in (shot.lights or ()) if lid in point_lights]
                     if moving:
                         fail(f"{where}.shots[{i}].lights", f"point lights {moving} do not turn with the objects: "
                              "a turntable takes ambient light only (and a projector with projector_follows: true)")

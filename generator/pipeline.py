@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import logging
 import time
 from dataclasses import dataclass, replace
@@ -80,10 +81,9 @@ def apply_overrides(scene: cfg.Scene, overrides: Overrides) -> cfg.Scene:
 
 
 def _scaled_resolution(block, s: float):
-    """A block that derives K from a sensor (resolution, pitch): scale its pixel grid."""
-    w, h = block.resolution
-    return replace(block, resolution=(max(1, round(w * s)), max(1, round(h * s))),
-                   pixel_pitch_um=block.pixel_pitch_um * w / max(1, round(w * s)))
+    """A block that derives K from a sensor (resolution, pitch): its stations stay as planned
+    for the full sensor; only the images are resampled."""
+    return replace(block, preview_scale=block.preview_scale * s)
 
 
 def _sha256(data: bytes) -> str:
@@ -103,6 +103,7 @@ class _Dataset:
         self.versions = versions
         self.files: dict[str, str] = {}
         self.camera_blocks: dict[str, str] = {}
+        self.job_inputs: dict[str, str] = {}
         self.pairs: dict[str, dict] = {}
         self.jobs: dict[str, dict] = {}
         self.shots: list[dict] = []
@@ -124,8 +125,9 @@ class _Dataset:
                 self.exposure = old.get("exposure", {})
 
     def job_hash(self, job_id: str) -> str:
-        scope = job_id.split("/", 1)[0]
-        key = {"job": job_id, "inputs": self.inputs_sha[scope], "variant": self.variant, "generator": __version__}
+        """sha256 of the job's own inputs (make_plan), the variant and the generator version."""
+        inputs = self.job_inputs.get(job_id) or self.inputs_sha[job_id.split("/", 1)[0]]
+        key = {"job": job_id, "inputs": inputs, "variant": self.variant, "generator": __version__}
         return _sha256(json.dumps(key, sort_keys=True).encode())
 
     def done(self, job_id: str) -> bool:
@@ -142,7 +144,8 @@ class _Dataset:
     def record(self, job_id: str, rels: list[str], hashes: dict[str, str] | None = None, **extra) -> None:
         for rel in rels:
             self.files[rel] = hashes[rel] if hashes else io.sha256_file(self.root / rel)
-        self.jobs[job_id] = {"hash": self.job_hash(job_id), "files": sorted(rels), **extra}
+        self.jobs[job_id] = {"hash": self.job_hash(job_id), "inputs": self.job_inputs.get(job_id, ""),
+                             "files": sorted(rels), **extra}
         self.write_manifest(complete=False)
 
     def keep_only(self, job_ids: set[str], static: set[str]) -> None:
@@ -259,17 +262,22 @@ class _Writer:
         """``message`` % the job's compute time (until now; writing is logged apart)."""
         self.pending.append((job_id, self.pool.submit(self._timed, fn), message % (time.perf_counter() - t0),
                              time.perf_counter()))
+        while len(self.pending) > self.MAX_PENDING:
+            self._record_first()
 
     @staticmethod
     def _timed(fn):
         t0 = time.perf_counter()
         return fn(), time.perf_counter() - t0
-        while len(self.pending) > self.MAX_PENDING:
-            self._record_first()
 
     def _record_first(self) -> None:
         job_id, future, message, _ = self.pending.pop(0)
-        (hashes, exposure), t_write = future.result()
+        try:
+            (hashes, exposure), t_write = future.result()
+        except OSError as exc:  # a full disk, a read-only folder: the manifest stays consistent
+            raise UserError(f"cannot write {job_id} ({exc.strerror or exc}); the dataset keeps every job done so "
+                            "far — free space or fix the folder and run again to resume",
+                            path=str(self.ds.root)) from None
         self.ds.exposure.update(exposure)
         self.ds.record(job_id, sorted(hashes), hashes)
         log.info("%s (+ %.2f s writing)", message, t_write)
@@ -303,8 +311,9 @@ def _rectified_pairs(scene: cfg.Scene, cameras: dict[str, PinholeCamera]) -> lis
     for block in scene.acquisition:
         if not isinstance(block, cfg.TripletBlock):
             continue
-        far = 2.5 * float(np.linalg.norm(np.subtract(block.center.look_at or block.center.position,
-                                                      block.center.position)) or 1.0)
+        R, C = block.center.world_to_camera()
+        target = np.array(block.center.look_at) if block.center.look_at is not None else C + R[2]  # else 1 m
+        far = 2.5 * float(np.linalg.norm(target - C))
         for name, a, b, axis in (("lc", "left", "center", "horizontal"), ("ct", "center", "top", "vertical")):
             first, second = cameras[f"{block.id}_{a}"], cameras[f"{block.id}_{b}"]
             pair = rectify_pair(first, second, axis, name=f"{block.id}_{name}", max_depth=far)
@@ -484,6 +493,42 @@ def _plain(value):
     return value.item() if type(value).__module__ == "numpy" else value
 
 
+# Peak bytes per pixel of one camera's ground-truth pass (float64 rays, positions and normals
+# in numpy, Mitsuba's ray and hit records) and of a render (film, sample weights, the image in
+# numpy and the writer's copies); measured peaks stay below these on the benchmark camera.
+TRUTH_BYTES_PER_PIXEL = 400
+RENDER_BYTES_PER_PIXEL = 160
+
+
+def _available_memory() -> int:
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+
+
+def _check_memory(plan: Plan) -> None:
+    """Refuse up front a render that would not fit in memory (not spp: Mitsuba streams samples)."""
+    cam = max(plan.cameras.values(), key=lambda c: c.width * c.height)
+    pixels = cam.width * cam.height
+    need = pixels * (TRUTH_BYTES_PER_PIXEL + RENDER_BYTES_PER_PIXEL)
+    have = _available_memory()
+    if need > 0.8 * have:
+        raise UserError(f"camera {cam.id!r} ({cam.width}×{cam.height} px) needs about {need / 2**30:.1f} GiB, "
+                        f"{have / 2**30:.1f} GiB is available; lower its resolution (or --resolution-scale)",
+                        file=str(plan.scene_file))
+
+
+def _remove_orphans(root: Path) -> None:
+    """Delete temporary files a killed run left behind (io's `.<name>.tmp-<pid>` names only)."""
+    for path in root.rglob(f".*{io.TMP_MARK}*"):
+        if path.is_file():
+            path.unlink()
+
+
 def _unit_job(unit) -> str:
     return "shot/" + "+".join(s.id for s in unit)
 
@@ -559,9 +604,10 @@ class _Patterns:
         return self.sequences[key]
 
     def frames(self, pid: str, pattern: str) -> list[Frame]:
+        seq = self.sequence(pid, pattern)
         return [Frame(id=f.id_suffix, name=f.name, index=f.index, bit=f.bit, axis=f.axis, inverse=f.inverse,
-                      kind=f.kind, info=tuple(sorted((str(k), _plain(v)) for k, v in dict(f.info).items())))
-                for f in self.sequence(pid, pattern).frames]
+                      kind=f.kind, info=tuple(sorted((str(k), _plain(v)) for k, v in dict(f.info).items())),
+                      sequence_length=len(seq)) for f in seq.frames]
 
     def image(self, shot: Shot) -> np.ndarray:
         return self.sequence(shot.projector, shot.pattern).frames[shot.frame.index].image
@@ -569,6 +615,125 @@ class _Patterns:
     def sha(self) -> str:
         return _sha256(json.dumps(sorted((k[0], k[1], getattr(v, "sha256", "")) for k, v in self.sequences.items())
                                   ).encode())
+
+
+@dataclass
+class Plan:
+    """Everything a render will do, computed without a renderer: the jobs with their inputs' hashes."""
+
+    scene: cfg.Scene
+    scene_file: Path
+    geometry: list
+    patterns: _Patterns
+    cameras: dict[str, PinholeCamera]
+    projectors: dict[str, PinholeCamera]
+    shots: list[Shot]
+    pairs: list
+    units: list
+    seeds: dict[str, int]
+    camera_blocks: dict[str, str]
+    resolved_yaml: str
+    inputs_sha: dict[str, str]
+    jobs: list[tuple[str, str, object]]  # (kind, job id, item)
+    job_inputs: dict[str, str]  # job id → sha256 of exactly what it depends on
+
+
+def make_plan(scene_file: str | Path | None = None, overrides: Overrides = Overrides()) -> Plan:
+    """Load, expand and plan a scene: cameras, shots, render units, jobs and their input hashes.
+
+    A shot unit's hash covers its camera, the objects in view with their materials, the lights
+    that are on, the projector and its pattern frames, the render settings and its seed; a truth
+    job's covers its camera, the objects in view, the point lights and projectors (shadows) —
+    so changing one light re-renders only the shots where it is on (and the truth shadows).
+    """
+    scene_file = Path(scene_file) if scene_file else DEFAULT_SCENE
+    scene = apply_overrides(cfg.load_scene(scene_file), overrides)
+    geometry = scene_geometry(scene, scene_file)
+    patterns = _Patterns(scene, scene_file)
+    cameras, projectors, shots = _expand(scene, scene_file, patterns)
+    camera_blocks = {c.id: "cameras" for c in scene.cameras}
+    for block in scene.acquisition:
+        camera_blocks.update({cid: block.id for cid in block_cameras(block)})
+    pairs = _rectified_pairs(scene, cameras)
+    for block_id, pair in pairs:
+        for cam in (pair.cam0, pair.cam1):
+            cameras[cam.id] = cam
+            camera_blocks[cam.id] = block_id
+    grey = _grey_scene(scene)
+
+    def packable(shot: Shot) -> bool:
+        return grey and shot.projector is not None and _is_mono(patterns.image(shot))
+
+    units = render_units(shots, packable, pack=scene.render.pack_channels)
+    seeds = unit_seeds(shots, packable, scene.render.seed)
+    inputs_sha = _inputs_sha(scene)
+    inputs_sha["shot"] = _sha256((inputs_sha["shot"] + patterns.sha()).encode())
+    panoramas = [b for b in scene.acquisition if isinstance(b, cfg.PanoramaBlock)]
+    jobs = ([("truth", f"truth/{c}", c) for c in cameras] + [("pair", f"pair/{p.name}", p) for _, p in pairs]
+            + [("coverage", f"coverage/{b.id}", b) for b in panoramas] + [("shot", _unit_job(u), u) for u in units])
+    data = cfg.scene_to_data(scene)
+    objects = {o["id"]: o for o in data["objects"]}
+    meshes = {o.id: io.sha256_file(o.file) for o in scene.objects if isinstance(o, cfg.MeshFile)}
+    lights = {light["id"]: light for light in data["lights"]}
+    projector_data = {p["id"]: p for p in data["projectors"]}
+    # shadows and projector maps depend on where the sources are, not on how bright they are
+    shadows = {"point_lights": {k: v["position"] for k, v in lights.items() if v["type"] == "point"},
+               "projectors": {k: {"intrinsics": v["intrinsics"], "pose": v["pose"]} for k, v in projector_data.items()}}
+    objects_of = {s.camera: s.objects for s in shots}
+    rectified_from = {pair.first.id: pair.first_source for _, pair in pairs}
+    rectified_from.update({pair.second.id: pair.second_source for _, pair in pairs})
+
+    def in_view(cid: str) -> dict:
+        subset = objects_of.get(rectified_from.get(cid, cid))
+        return {k: v for k, v in objects.items() if subset is None or k in subset}
+
+    def digest(value) -> str:
+        return _sha256(json.dumps(value, sort_keys=True, default=str).encode())
+
+    def truth_inputs(cid: str) -> dict:
+        return {"camera": cameras[cid].to_json(), "objects": in_view(cid), "meshes": meshes, **shadows}
+
+    job_inputs: dict[str, str] = {}
+    for kind, job_id, item in jobs:
+        if kind == "truth":
+            job_inputs[job_id] = digest(truth_inputs(item))
+        elif kind == "pair":
+            job_inputs[job_id] = digest([truth_inputs(item.cam0.id), truth_inputs(item.cam1.id)])
+        elif kind == "coverage":
+            job_inputs[job_id] = digest([truth_inputs(c) for c in block_cameras(item)])
+        else:
+            first = item[0]
+            frames = []
+            if first.projector is not None:
+                for s in item:
+                    seq = patterns.sequence(s.projector, s.pattern)
+                    frames.append([s.pattern, s.frame.index, getattr(seq, "sha256", "")])
+            job_inputs[job_id] = digest({
+                "camera": cameras[first.camera].to_json(), "objects": in_view(first.camera), "meshes": meshes,
+                "lights": [lights[lid] for lid in first.lights],
+                "projector": projector_data.get(first.projector), "frames": frames,
+                "render": data["render"], "seed": seeds[first.id], "shots": [s.id for s in item],
+                "rectified": [p.name for _, p in pairs if first.camera in (p.first_source, p.second_source)]})
+    return Plan(scene, scene_file, geometry, patterns, cameras, projectors, shots, pairs, units, seeds,
+                camera_blocks, cfg.dump_scene_yaml(scene), inputs_sha, jobs, job_inputs)
+
+
+def plan_table(scene_file=None, overrides: Overrides = Overrides(), out: str | Path | None = None) -> str:
+    """The plan as text: one line per job — kind, id, input hash, what it makes (and, with
+    ``out``, whether that dataset already has it with the same hash)."""
+    plan = make_plan(scene_file, overrides)
+    done: dict[str, str] = {}
+    if out is not None and (Path(out) / MANIFEST).exists():
+        done = {k: v.get("inputs", "") for k, v in io.read_json(Path(out) / MANIFEST).get("jobs", {}).items()}
+    lines = [f"{plan.scene.name}: {len(plan.jobs)} jobs, {len(plan.cameras)} cameras, {len(plan.shots)} shots "
+             f"in {len(plan.units)} render units"]
+    for kind, job_id, item in plan.jobs:
+        what = f"{len(item)} shot(s)" if kind == "shot" else ""
+        status = ""
+        if out is not None:
+            status = "  done" if done.get(job_id) == plan.job_inputs[job_id] else "  todo"
+        lines.append(f"{kind:8s} {plan.job_inputs[job_id][:16]}  {job_id}  {what}{status}")
+    return "\n".join(lines) + "\n"
 
 
 def render_dataset(scene_file: str | Path | None = None, out: str | Path | None = None, variant: str = "auto",
@@ -580,28 +745,22 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     import threading
 
     threading.Thread(target=_warm_imports, daemon=True).start()
-    scene_file = Path(scene_file) if scene_file else DEFAULT_SCENE
-    scene = apply_overrides(cfg.load_scene(scene_file), overrides)
-    geometry = scene_geometry(scene, scene_file)
-    patterns = _Patterns(scene, scene_file)
-    cameras, projectors, shots = _expand(scene, scene_file, patterns)
+    plan = make_plan(scene_file, overrides)
+    scene, scene_file, geometry, patterns = plan.scene, plan.scene_file, plan.geometry, plan.patterns
+    cameras, projectors, shots, pairs = plan.cameras, plan.projectors, plan.shots, plan.pairs
+    units, seeds = plan.units, plan.seeds
     root = Path(out) if out else default_output(scene, suffix)
-    resolved_yaml = cfg.dump_scene_yaml(scene)
+    resolved_yaml = plan.resolved_yaml
     scene_sha = _sha256(resolved_yaml.encode())
-    inputs_sha = _inputs_sha(scene)
-    inputs_sha["shot"] = _sha256((inputs_sha["shot"] + patterns.sha()).encode())
+    inputs_sha = plan.inputs_sha
 
+    _check_memory(plan)
     mi, dr, chosen = backend.mitsuba(variant)
     ds = _Dataset(root, scene, scene_sha, chosen, backend.versions(), force, inputs_sha)
     root.mkdir(parents=True, exist_ok=True)
-    ds.camera_blocks = {c.id: "cameras" for c in scene.cameras}
-    for block in scene.acquisition:
-        ds.camera_blocks.update({cid: block.id for cid in block_cameras(block)})
-    pairs = _rectified_pairs(scene, cameras)
-    for block_id, pair in pairs:
-        for cam in (pair.cam0, pair.cam1):
-            cameras[cam.id] = cam
-            ds.camera_blocks[cam.id] = block_id
+    _remove_orphans(root)
+    ds.camera_blocks = plan.camera_blocks
+    ds.job_inputs = plan.job_inputs
     ds.pairs = {pair.name: _pair_entry(block_id, pair) for block_id, pair in pairs}
     # original camera id → [(pair, rectified camera, homography)]
     rectified_of: dict[str, list] = {}
@@ -660,20 +819,9 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
             current_texture[condition] = key
         return scenes[condition]
 
-    grey = _grey_scene(scene)
-
-    def packable(shot: Shot) -> bool:
-        return grey and shot.projector is not None and _is_mono(patterns.image(shot))
-
-    units = render_units(shots, packable, pack=scene.render.pack_channels)
-    seeds = unit_seeds(shots, packable, scene.render.seed)
-
     point_lights = {light.id: np.array(light.position) for light in scene.lights if isinstance(light, cfg.PointLight)}
-    panoramas = [b for b in scene.acquisition if isinstance(b, cfg.PanoramaBlock)]
-    jobs = ([("truth", cam_id) for cam_id in cameras] + [("pair", p) for _, p in pairs]
-            + [("coverage", b) for b in panoramas] + [("shot", u) for u in units])
-    ds.keep_only({f"truth/{c}" for c in cameras} | {f"pair/{p.name}" for _, p in pairs}
-                 | {f"coverage/{b.id}" for b in panoramas} | {_unit_job(u) for u in units}, static)
+    jobs = [(kind, item) for kind, _, item in plan.jobs]
+    ds.keep_only({job_id for _, job_id, _ in plan.jobs}, static)
     packed = {s.id: [t.id for t in u] for u in units if len(u) > 1 for s in u}
     def focus_of(cid: str) -> float | None:
         lens = cameras[cid].lens
@@ -709,6 +857,7 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
         return scale
 
     job_of = {s.id: _unit_job(u) for u in units for s in u}
+    job_of.update({rid: job_of[sid] for sid, warps in warps_of.items() for rid, _, _ in warps})
     objects_of = {s.camera: s.objects for s in shots}  # a turntable's cameras see its objects only
     ds.exposure = {sid: v for sid, v in ds.exposure.items() if sid in job_of and ds.done(job_of[sid])}
     writer = _Writer(ds)

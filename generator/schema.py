@@ -157,7 +157,7 @@ def _parse_union(tp: Any, value: Any, path: str) -> Any:
         if key not in value:
             raise UserError(f"missing key '{key}': expected one of {', '.join(map(repr, table))}", path=path)
         kind = value[key]
-        if kind not in table:
+        if not isinstance(kind, str) or kind not in table:
             hint = did_you_mean(kind, table) if isinstance(kind, str) else ""
             raise UserError(
                 f"expected one of {', '.join(map(repr, table))}, got {_describe(kind)}{hint}",

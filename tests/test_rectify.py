@@ -343,6 +343,11 @@ def test_discontinuity_mask_band():
     assert np.array_equal(np.flatnonzero(discontinuity_mask(depth, width=1)[3]), [3, 4, 5, 6])
     # A slanted plane (1.0 … 1.09 m, 1 % steps of under 1 %) has none.
     assert not discontinuity_mask(np.tile(1.0 + 0.0099 * np.arange(10), (4, 1))).any()
+    # Nor a steep one, seen at low resolution: 10 % steps, all explained by the slope (1/Z affine).
+    steep = 1.0 / (1.0 - 0.05 * np.arange(12))
+    assert not discontinuity_mask(np.tile(steep, (4, 1))).any()
+    steep[6:] *= 1.2  # and a real 20 % jump on it is still found
+    assert np.flatnonzero(discontinuity_mask(np.tile(steep, (4, 1)), width=0)[0]).tolist() == [5, 6]
 
 
 def _dots_image(centres: np.ndarray, sigma: float = 0.9) -> np.ndarray:

@@ -1,0 +1,121 @@
+"""Resumable, content-addressed rendering: kill -9 at random moments and resume to the same bytes;
+a changed light re-renders only the shots it touches."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from generator import cli, io
+from generator.pipeline import render_dataset
+
+POSE = {"look_at": [0.0, 0.0, 0.05]}
+SCENE = {
+    "name": "resume",
+    "objects": [{"id": "ground", "shape": "plane", "center": [0, 0, 0], "size": [1.0, 1.0]},
+                {"id": "ball", "shape": "sphere", "center": [0, 0, 0.08], "radius": 0.08}],
+    "lights": [{"id": "key", "type": "point", "position": [0.5, -0.5, 1.2], "intensity": 5.0},
+               {"id": "fill", "type": "point", "position": [-0.5, -0.4, 1.0], "intensity": 2.0},
+               {"id": "room", "type": "ambient", "radiance": 0.05}],
+    "acquisition": [{"id": "st", "type": "stations",
+                     "intrinsics": {"width": 64, "height": 48, "fx": 70.0, "fy": 70.0, "cx": 31.5, "cy": 23.5},
+                     "poses": [{"position": [x, -0.9, 0.7], **POSE} for x in (-0.2, 0.0, 0.2)],
+                     "shots": [{"id": "keylit", "lights": ["key", "room"]}, {"id": "filllit", "lights": ["fill"]}]}],
+    "render": {"spp": 256, "max_depth": 3, "seed": 0},
+}
+
+
+def _files(root):
+    return json.loads((root / "manifest.json").read_text())["files"]
+
+
+def _no_temp_files(root):
+    return not [p for p in root.rglob("*") if io.TMP_MARK in p.name]
+
+
+def test_kill_and_resume_is_byte_identical(tmp_path, mitsuba):
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(SCENE))
+    reference = render_dataset(path, tmp_path / "reference")
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "generator", "render", str(path), "--out", str(out), "--quiet"]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    full = time.perf_counter() - t0
+    import shutil
+
+    shutil.rmtree(out)
+    rng = random.Random(1)
+    kills = 0
+    for attempt in range(30):
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(0.2, full))
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            kills += 1
+        proc.wait()
+        if kills >= 10:
+            break
+    assert kills >= 10
+    subprocess.run(cmd, check=True, capture_output=True)  # resume to the end
+    assert _files(out) == _files(reference)  # every file, byte for byte (sha256)
+    for rel in _files(reference):
+        assert (out / rel).read_bytes() == (reference / rel).read_bytes()
+    assert (out / "manifest.json").read_bytes() == (reference / "manifest.json").read_bytes()
+    assert _no_temp_files(out)
+
+
+def test_changed_light_rerenders_only_its_shots(tmp_path, mitsuba, capsys):
+    path = tmp_path / "scene.yaml"
+    data = json.loads(json.dumps(SCENE))
+    data["render"]["spp"] = 4
+    path.write_text(yaml.safe_dump(data))
+    out = render_dataset(path, tmp_path / "out")
+    before = {rel: (out / rel).stat().st_mtime_ns for rel in _files(out)}
+    data["lights"][0]["intensity"] = 7.0  # brighter key: its shots change, shadows do not
+    path.write_text(yaml.safe_dump(data))
+    assert cli.main(["plan", str(path), "--out", str(out)]) == 0
+    plan = capsys.readouterr().out
+    assert plan.count("todo") == 3 and "shot/st_00__keylit  1 shot(s)  todo" in plan
+    render_dataset(path, out)
+    after = {rel: (out / rel).stat().st_mtime_ns for rel in _files(out)}
+    changed = {rel for rel in before if before[rel] != after[rel]}
+    assert changed - {"scene.resolved.yaml"} == {f"images/st_{i:02d}__keylit.{ext}" for i in range(3)
+                                                 for ext in ("exr", "png")}
+    data["lights"][0]["position"] = [0.4, -0.5, 1.2]  # a moved key: its shots and the truth shadows
+    path.write_text(yaml.safe_dump(data))
+    render_dataset(path, out)
+    moved = {rel for rel in after if after[rel] != (out / rel).stat().st_mtime_ns}
+    assert "truth/st_00/shadow_key.png" in moved and "images/st_00__filllit.exr" not in moved
+
+
+def test_write_failure_is_a_clear_error(tmp_path, mitsuba, monkeypatch, capsys):
+    import errno
+
+    from generator import pipeline
+
+    path = tmp_path / "scene.yaml"
+    data = json.loads(json.dumps(SCENE))
+    data["render"]["spp"] = 4
+    path.write_text(yaml.safe_dump(data))
+
+    def full_disk(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(pipeline, "_write_unit", full_disk)
+    assert cli.main(["render", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "run again to resume" in err and "Traceback" not in err
+    manifest = json.loads((tmp_path / "out/manifest.json").read_text())
+    assert manifest["complete"] is False and all(j.startswith("truth/") for j in manifest["jobs"])
+    monkeypatch.undo()
+    render_dataset(path, tmp_path / "out")  # resumes once the disk has room
+    assert json.loads((tmp_path / "out/manifest.json").read_text())["complete"] is True
