@@ -30,6 +30,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--preview", action="store_true",
                    help="a quick look: --resolution-scale 0.25 and --spp 16 unless given; output renders/<name>-preview/")
     r.add_argument("--no-report", action="store_true", help="skip writing DIR/report/index.html")
+    r.add_argument("--export", action="append", metavar="FORMAT",
+                   help="also export (colmap, mvsnet, middlebury, diligent, ply, opencv, all); repeatable")
     r.add_argument("--force", action="store_true", help="re-render everything; overwrite another scene's dataset")
     r.add_argument("--quiet", action="store_true", help="print only warnings and the dataset folder")
 
@@ -47,8 +49,9 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("dataset", help="dataset folder")
 
     sub.add_parser("presets", help="list the named camera presets")
-    from . import evaluate_cli, patterns_cli, report_cli
+    from . import evaluate_cli, export_cli, patterns_cli, report_cli
 
+    export_cli.add_parser(sub)
     patterns_cli.add_parser(sub)
     evaluate_cli.add_parser(sub)
     report_cli.add_parser(sub)
@@ -69,6 +72,10 @@ def _cmd_render(args) -> int:
     except Interrupted as exc:
         sys.stderr.write(f"{exc}\n")
         return 130
+    if args.export:
+        from .export import export_dataset
+
+        export_dataset(root, args.export)
     if not args.no_report:
         from .report import write_report
 
@@ -139,6 +146,12 @@ def _cmd_patterns(args) -> int:
     return patterns_cli.run(args)
 
 
+def _cmd_export(args) -> int:
+    from . import export_cli
+
+    return export_cli.run(args)
+
+
 def _cmd_report(args) -> int:
     from . import report_cli
 
@@ -152,7 +165,8 @@ def _cmd_evaluate(args) -> int:
 
 
 COMMANDS = {"render": _cmd_render, "plan": _cmd_plan, "validate": _cmd_validate, "info": _cmd_info, "presets": _cmd_presets,
-            "patterns": _cmd_patterns, "evaluate": _cmd_evaluate, "report": _cmd_report}
+            "patterns": _cmd_patterns, "evaluate": _cmd_evaluate, "report": _cmd_report,
+            "export": _cmd_export}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,6 +20,7 @@ import yaml
 
 from .errors import UserError, did_you_mean
 from .schema import parse_dataclass, to_plain
+from .sensor_model import IDEAL_SENSOR, SensorConfig
 
 SCHEMA_VERSION = 1
 
@@ -63,6 +64,12 @@ def _nonnegative_colour(fail, key: str, value: Color) -> None:
 def _nonzero(fail, key: str, vector: tuple[float, ...]) -> None:
     if math.sqrt(sum(v * v for v in vector)) < 1e-12:
         fail(key, f"must be a non-zero vector, got {list(vector)}")
+
+
+def _check_sensor(fail, sensor) -> None:
+    if sensor.distortion is not None:
+        fail("sensor.distortion", "lens distortion is modelled (generator.sensor_model) but not rendered into "
+             "datasets yet; leave it out")
 
 
 # --------------------------------------------------------------------------------------------
@@ -567,15 +574,18 @@ class LensConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class CameraConfig:
-    """A camera: id, intrinsics and pose, and an optional thin lens (defocus)."""
+    """A camera: id, intrinsics and pose, an optional thin lens (defocus) and its sensor
+    (exposure, noise, bit depth, mosaic, encoding; default: the ideal sensor)."""
 
     id: str
     intrinsics: Intrinsics
     pose: Pose
     lens: LensConfig | None = None
+    sensor: SensorConfig = IDEAL_SENSOR
 
     def _check(self, fail) -> None:
         _check_id(fail, self.id)
+        _check_sensor(fail, self.sensor)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -657,9 +667,12 @@ class _Block:
     shots: tuple[ShotConfig, ...] | None = None
     # Write the table of all camera pairs (camera angle, base-to-height ratios) of the block.
     pairs: bool = False
+    # The sensor of the block's cameras (default: the ideal sensor).
+    sensor: SensorConfig = IDEAL_SENSOR
 
     def _check(self, fail) -> None:
         _check_id(fail, self.id)
+        _check_sensor(fail, self.sensor)
         for i, shot in enumerate(self.shots or ()):
             if shot.cameras is not None:
                 fail(f"shots[{i}].cameras", "a block's shots apply to all its cameras; leave cameras out")

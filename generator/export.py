@@ -340,6 +340,8 @@ def export_colmap(ds: Dataset, out: Path, opts: ExportOptions) -> dict:
         for i in np.unique(src):
             colours[int(i)] = image8(ds, views[int(i)].shot)
         for k in range(len(X)):
+            if not seen[:, k].any():  # only at a silhouette, where even its own view's depth disagrees
+                continue
             track = []
             for i in np.nonzero(seen[:, k])[0]:
                 idx = len(observations[i])
@@ -1015,6 +1017,7 @@ def expand_formats(formats: list[str]) -> list[str]:
     return [f for f in EXPORTERS if f in wanted]
 
 
-__all__ = ["EXPORTERS", "ExportOptions", "NothingToExport", "View", "export", "export_dataset", "expand_formats", "select_views",
-           "pick_shot", "rotation_to_quaternion", "colmap_camera", "view_selection_scores", "opencv_to_diligent",
-           "voxel_subsample", "write_point_ply", "write_mesh_ply", "opencv_yaml", "stereo_calibration", "scene_meshes"]
+__all__ = ["EXPORTERS", "ExportOptions", "NothingToExport", "View", "export", "export_dataset", "expand_formats",
+           "select_views", "pick_shot", "rotation_to_quaternion", "colmap_camera", "view_selection_scores",
+           "opencv_to_diligent", "voxel_subsample", "write_point_ply", "write_mesh_ply", "opencv_yaml",
+           "stereo_calibration", "scene_meshes"]

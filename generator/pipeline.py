@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import zlib
 import os
 import logging
 import time
@@ -216,7 +217,8 @@ def _write_outputs(root: Path, outputs: list[tuple]) -> tuple[dict[str, str], di
 
 
 def _write_unit(root: Path, unit, rgb: np.ndarray, scale: float | None,
-                warps: dict[str, list] | None = None) -> tuple[dict[str, str], dict]:
+                warps: dict[str, list] | None = None, sensor=None, seed: int = 0,
+                K: np.ndarray | None = None) -> tuple[dict[str, str], dict]:
     """Write a render unit's images (one shot per channel when packed); (hashes, exposures).
 
     ``scale``: the exposure to use (a sequence keeps one); None: expose each image on its own.
@@ -224,14 +226,17 @@ def _write_unit(root: Path, unit, rgb: np.ndarray, scale: float | None,
     from the linear radiance (bilinear) and delivered with the original's exposure.
     """
     from .rectify import warp_image
-    from .sensor import deliver_png16
+    from .sensor_model import IDEAL_SENSOR, deliver
 
     hashes, exposure = {}, {}
+    sensor = sensor or IDEAL_SENSOR
 
     def write(sid: str, image: np.ndarray, s: float | None) -> float:
         exr, png_path = f"images/{sid}.exr", f"images/{sid}.png"
         io.write_exr_rgb(root / exr, image)
-        png, used = deliver_png16(image, s)
+        # the simulated sensor: exposure, noise (seeded per shot), ADC, mosaic, encoding
+        delivered = deliver(image, sensor, zlib.crc32(f"{seed}:{sid}".encode()) & 0x7FFFFFFF, K=K, scale=s)
+        png, used = delivered.image, delivered.scale
         io.write_png(root / png_path, png)
         hashes[exr], hashes[png_path] = io.sha256_file(root / exr), io.sha256_file(root / png_path)
         return used
@@ -636,6 +641,7 @@ class Plan:
     inputs_sha: dict[str, str]
     jobs: list[tuple[str, str, object]]  # (kind, job id, item)
     job_inputs: dict[str, str]  # job id → sha256 of exactly what it depends on
+    sensors: dict  # camera id → SensorConfig
 
 
 def make_plan(scene_file: str | Path | None = None, overrides: Overrides = Overrides()) -> Plan:
@@ -666,6 +672,11 @@ def make_plan(scene_file: str | Path | None = None, overrides: Overrides = Overr
 
     units = render_units(shots, packable, pack=scene.render.pack_channels)
     seeds = unit_seeds(shots, packable, scene.render.seed)
+    sensors = {c.id: c.sensor for c in scene.cameras}
+    for block in scene.acquisition:
+        sensors.update({cid: block.sensor for cid in block_cameras(block)})
+    for _, pair in pairs:
+        sensors[pair.first.id], sensors[pair.second.id] = sensors[pair.first_source], sensors[pair.second_source]
     inputs_sha = _inputs_sha(scene)
     inputs_sha["shot"] = _sha256((inputs_sha["shot"] + patterns.sha()).encode())
     panoramas = [b for b in scene.acquisition if isinstance(b, cfg.PanoramaBlock)]
@@ -713,9 +724,10 @@ def make_plan(scene_file: str | Path | None = None, overrides: Overrides = Overr
                 "lights": [lights[lid] for lid in first.lights],
                 "projector": projector_data.get(first.projector), "frames": frames,
                 "render": data["render"], "seed": seeds[first.id], "shots": [s.id for s in item],
+                "sensor": to_plain(sensors[first.camera]),
                 "rectified": [p.name for _, p in pairs if first.camera in (p.first_source, p.second_source)]})
     return Plan(scene, scene_file, geometry, patterns, cameras, projectors, shots, pairs, units, seeds,
-                camera_blocks, cfg.dump_scene_yaml(scene), inputs_sha, jobs, job_inputs)
+                camera_blocks, cfg.dump_scene_yaml(scene), inputs_sha, jobs, job_inputs, sensors)
 
 
 def plan_table(scene_file=None, overrides: Overrides = Overrides(), out: str | Path | None = None) -> str:
@@ -767,8 +779,11 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     for _, pair in pairs:
         rectified_of.setdefault(pair.first_source, []).append((pair, pair.first, pair.H1))
         rectified_of.setdefault(pair.second_source, []).append((pair, pair.second, pair.H2))
-    _write_static(ds, cameras, resolved_yaml, {cam.id: _rectified_info(pair, cam) for _, pair in pairs
-                                               for cam in (pair.cam0, pair.cam1)})
+    extra = {cid: {"sensor": to_plain(sensor)} for cid, sensor in plan.sensors.items()}
+    for _, pair in pairs:
+        for cam in (pair.cam0, pair.cam1):
+            extra[cam.id].update(_rectified_info(pair, cam))
+    _write_static(ds, cameras, resolved_yaml, extra)
     static = {"scene.resolved.yaml", *(f"cameras/{c}.json" for c in cameras)}
     for block in scene.acquisition:
         if isinstance(block, cfg.PhotometricBlock):
@@ -915,8 +930,9 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                     rgb = render_image(mi, mi_scene, sensor, scene.render.spp, seeds[first.id])
                     scale = sequence_exposure(unit, rgb)
                     warps = {s.id: warps_of.get(s.id, []) for s in unit}
-                    writer.submit(job_id, lambda unit=unit, rgb=rgb, scale=scale, warps=warps:
-                                  _write_unit(root, unit, rgb, scale, warps),
+                    sensor, K = plan.sensors[first.camera], cameras[first.camera].K
+                    writer.submit(job_id, lambda unit=unit, rgb=rgb, scale=scale, warps=warps, sensor=sensor, K=K:
+                                  _write_unit(root, unit, rgb, scale, warps, sensor, scene.render.seed, K),
                                   f"shot {'+'.join(s.id for s in unit)}: {scene.render.spp} spp in %.2f s", t0)
             writer.drain()
             n_done += 1
