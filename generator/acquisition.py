@@ -141,8 +141,11 @@ def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
         for k, focus in enumerate(focus_distances(block)):
             lens = ThinLens(block.focal_mm, block.f_number, float(focus), block.pixel_pitch_um)
             Kk = K.copy()
-            if block.breathing:  # the principal distance follows the focus: f_px = v / p
-                Kk[0, 0] = Kk[1, 1] = lens.image_distance / (block.pixel_pitch_um * 1e-6)
+            if block.breathing:  # the principal distance follows the focus: v = f·s/(s − f)
+                # the block's K is the lens focused at infinity (principal distance f); scaling it by
+                # v/f keeps a preview (--resolution-scale) consistent with the full sensor
+                Kk[0, 0] *= lens.image_distance / (block.focal_mm * 1e-3)
+                Kk[1, 1] *= lens.image_distance / (block.focal_mm * 1e-3)
             cid = f"{block.id}_{k:02d}"
             out.append((cid, PinholeCamera(cid, intr.width, intr.height, Kk, R, C, lens)))
         if block.all_in_focus:

@@ -668,6 +668,8 @@ def write_point_ply(path: Path, points: np.ndarray, normals: np.ndarray, colors:
     for k, name in enumerate("xyz"):
         v[name] = points[:, k]
         v["n" + name] = normals[:, k]
+    if colors.ndim == 1 or colors.shape[-1] == 1:  # a raw mosaic: one value per pixel, shown grey
+        colors = np.repeat(colors.reshape(-1, 1), 3, axis=1)
     v["r"], v["g"], v["b"] = colors[:, 0], colors[:, 1], colors[:, 2]
     io.atomic_write_bytes(path, ("\n".join(header) + "\n").encode("ascii") + v.tobytes())
 
@@ -744,6 +746,8 @@ def export_ply(ds: Dataset, out: Path, opts: ExportOptions) -> dict:
         hit = np.isfinite(P).all(axis=-1) & np.isfinite(N).all(axis=-1)
         shot = pick_shot(ds, cid, opts.shot_filter)
         rgb = image8(ds, shot) if shot is not None else np.full(P.shape, 200, dtype=np.uint8)
+        if rgb.ndim == 2:  # a raw mosaic: one value per pixel, shown grey
+            rgb = np.repeat(rgb[..., None], 3, axis=-1)
         p, n, c = P[hit], N[hit], rgb[hit]
         write_point_ply(out / "clouds" / f"{cid}.ply", p, n, c, comment=f"plasterbench ground truth of {cid}")
         clouds.append({"camera": cid, "points": int(len(p)), "colour_from": shot["id"] if shot else None})

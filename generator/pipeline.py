@@ -263,10 +263,12 @@ class _Writer:
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plasterbench-writer")
         self.pending: list[tuple] = []
 
+    progress = ""  # "[k/N] … ETA m:ss", set by the job loop
+
     def submit(self, job_id: str, fn, message: str, t0: float) -> None:
         """``message`` % the job's compute time (until now; writing is logged apart)."""
-        self.pending.append((job_id, self.pool.submit(self._timed, fn), message % (time.perf_counter() - t0),
-                             time.perf_counter()))
+        self.pending.append((job_id, self.pool.submit(self._timed, fn),
+                             f"{self.progress}{message % (time.perf_counter() - t0)}", time.perf_counter()))
         while len(self.pending) > self.MAX_PENDING:
             self._record_first()
 
@@ -379,6 +381,21 @@ def _pair_outputs(root: Path, pair, truth: dict[str, dict[str, str]]) -> list[tu
         out.append((layers["occlusion"], io.write_png, np.where(occluded & np.isfinite(d), 255, 0).astype(np.uint8)))
         out.append((layers["nonocc"], io.write_png, nonocc_mask(d, occluded)))
     return out
+
+
+UNIFORM_WINDOW, UNIFORM_THRESHOLD = 3, 4.0
+
+
+def _uniformity(png: Path) -> np.ndarray:
+    """(H, W) uint8, 255 where the texture is too weak to match: the mean squared horizontal
+    grey-level difference (8-bit) over a 3×3 window is below 4 (Scharstein & Szeliski 2002's
+    textureless rule, as generator.evaluate uses it)."""
+    from .evaluate import textureless
+
+    raw = io.read_png(png)
+    image = raw.astype(np.float64)
+    grey = (image.mean(axis=-1) if image.ndim == 3 else image) * 255.0 / float(np.iinfo(raw.dtype).max)
+    return np.where(textureless(grey, UNIFORM_WINDOW, UNIFORM_THRESHOLD), 255, 0).astype(np.uint8)
 
 
 def _coverage(root: Path, cams: list[PinholeCamera], truth: dict[str, dict[str, str]],
@@ -566,7 +583,7 @@ def _inputs_sha(scene: cfg.Scene) -> dict[str, str]:
     geometry["meshes"] = meshes
     whole = {"scene": data, "meshes": meshes}
     truth = _sha256(json.dumps(geometry, sort_keys=True).encode())
-    return {"truth": truth, "pair": truth, "coverage": truth,
+    return {"truth": truth, "pair": truth, "coverage": truth, "uniformity": truth,
             "shot": _sha256(json.dumps(whole, sort_keys=True).encode())}
 
 
@@ -680,8 +697,14 @@ def make_plan(scene_file: str | Path | None = None, overrides: Overrides = Overr
     inputs_sha = _inputs_sha(scene)
     inputs_sha["shot"] = _sha256((inputs_sha["shot"] + patterns.sha()).encode())
     panoramas = [b for b in scene.acquisition if isinstance(b, cfg.PanoramaBlock)]
+    # the benchmark's uniformity mask, from each camera's first shot under the projector
+    textured = {}
+    for s in shots:
+        if s.projector is not None and s.camera not in textured:
+            textured[s.camera] = s
     jobs = ([("truth", f"truth/{c}", c) for c in cameras] + [("pair", f"pair/{p.name}", p) for _, p in pairs]
-            + [("coverage", f"coverage/{b.id}", b) for b in panoramas] + [("shot", _unit_job(u), u) for u in units])
+            + [("coverage", f"coverage/{b.id}", b) for b in panoramas] + [("shot", _unit_job(u), u) for u in units]
+            + [("uniformity", f"uniformity/{c}", s) for c, s in textured.items()])
     data = cfg.scene_to_data(scene)
     objects = {o["id"]: o for o in data["objects"]}
     meshes = {o.id: io.sha256_file(o.file) for o in scene.objects if isinstance(o, cfg.MeshFile)}
@@ -712,6 +735,9 @@ def make_plan(scene_file: str | Path | None = None, overrides: Overrides = Overr
             job_inputs[job_id] = digest([truth_inputs(item.cam0.id), truth_inputs(item.cam1.id)])
         elif kind == "coverage":
             job_inputs[job_id] = digest([truth_inputs(c) for c in block_cameras(item)])
+        elif kind == "uniformity":
+            unit_job = next(_unit_job(u) for u in units if item in u)
+            job_inputs[job_id] = digest([job_inputs[unit_job], item.id])
         else:
             first = item[0]
             frames = []
@@ -877,9 +903,19 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     ds.exposure = {sid: v for sid, v in ds.exposure.items() if sid in job_of and ds.done(job_of[sid])}
     writer = _Writer(ds)
     n_done = 0
+    t_jobs = time.perf_counter()
+    todo = sum(1 for _, job_id, _ in plan.jobs if not ds.done(job_id))
+    n_run = 0
     try:
-        for kind, item in jobs:
+        for (kind, item), (_, plan_job_id, _) in zip(jobs, plan.jobs):
             t0 = time.perf_counter()
+            if not ds.done(plan_job_id):
+                # per-job time in the message, overall ETA from the jobs run so far in this run
+                n_run += 1
+                elapsed = t0 - t_jobs
+                eta = elapsed / (n_run - 1) * (todo - n_run + 1) if n_run > 1 else float("nan")
+                eta_text = "?" if eta != eta else f"{int(eta // 60)}:{int(eta % 60):02d}"
+                writer.progress = f"[{n_run}/{todo}, ETA {eta_text}] "
             if kind == "truth":
                 cam = cameras[item]
                 job_id = f"truth/{cam.id}"
@@ -899,6 +935,16 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                                              point_lights, layers)
                     writer.submit(job_id, lambda outputs=outputs: _write_outputs(root, outputs),
                                   f"truth {cam.id}: {cam.width}×{cam.height} px in %.2f s", t0)
+            elif kind == "uniformity":
+                shot = item
+                job_id = f"uniformity/{shot.camera}"
+                rel = f"truth/{shot.camera}/uniformity.png"
+                ds.truth[shot.camera]["uniformity"] = rel
+                if not ds.done(job_id):
+                    writer.drain(block=True)  # the shot's PNG is on disk
+                    mask = _uniformity(root / f"images/{shot.id}.png")
+                    writer.submit(job_id, lambda rel=rel, mask=mask: _write_outputs(root, [(rel, io.write_png, mask)]),
+                                  f"uniformity {shot.camera} (from {shot.id}): %.2f s", t0)
             elif kind == "coverage":
                 block = item
                 job_id = f"coverage/{block.id}"

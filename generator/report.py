@@ -200,6 +200,8 @@ def _lut(name: str) -> np.ndarray:
 
 def _exr_scalar(path: Path) -> np.ndarray:
     ch = io.read_exr(path)
+    if "coc" in ch:  # coc.exr: diameter and signed diameter; show the diameter
+        return ch["coc"]
     if len(ch) != 1:
         raise ValueError(f"{path}: expected one channel, got {sorted(ch)}")
     (only,) = ch.values()

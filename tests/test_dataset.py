@@ -156,6 +156,15 @@ def test_every_shipped_scene_renders(name, tmp_path):
         assert np.isfinite(img).all() and (img.mean() > 0 or black_reference)
     for cid in ds.cameras:
         assert (ds.truth(cid, "mask") > 0).mean() > 0.1, cid  # the objects are in view
+    if name == "benchmark.yaml":  # every export format is written for the default scene
+        from generator.export import EXPORTERS, export_dataset
+
+        written = export_dataset(root, ["all"])
+        assert set(written) == set(EXPORTERS)
+        for folder in written.values():
+            assert any(p.is_file() for p in folder.rglob("*"))
+        ref = ds.manifest["truth"]["reference_00"]
+        assert {"mask", "noshadow", "uniformity", "discontinuity"} <= set(ref)  # the benchmark's masks
 
 
 def test_moving_a_light_redoes_its_shadow_truth(sphere_scene, write_scene, tmp_path):

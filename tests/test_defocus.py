@@ -112,7 +112,7 @@ def test_focus_sequence(tmp_path, mitsuba, breathing):
     fx = [ds.cameras[s["camera"]].K[0, 0] for s in shots]
     if breathing:
         v = [16e-3 * s / (s - 16e-3) for s in focus]
-        assert np.allclose(fx, np.array(v) / 50e-6)  # f_px = v / p follows the focus
+        assert np.allclose(fx, 320.0 * np.array(v) / 16e-3)  # the principal distance follows v = f·s/(s − f)
         assert len(set(np.round(fx, 6))) == 5
     else:
         assert np.allclose(fx, 320.0)

@@ -113,3 +113,9 @@ def test_sgbm_agrees_under_speckle_and_fails_without_texture(speckle, tmp_path_f
     assert n > 2000
     assert share >= 0.90
     assert share_blank < share - 0.2
+    # the benchmark's uniformity mask: the speckle leaves little untextured, the blank pattern much
+    for ds, lo, hi in ((speckle, 0.0, 0.3), (blank, 0.6, 1.0)):
+        cam = "narrow_center"
+        surface = ds.truth(cam, "mask") > 0
+        uniform = (ds.truth(cam, "uniformity") == 255)[surface].mean()
+        assert lo <= uniform <= hi, (ds.root, uniform)
