@@ -249,6 +249,35 @@ def _write_unit(root: Path, unit, rgb: np.ndarray, scale: float | None,
     return hashes, exposure
 
 
+class _ProgressBar:
+    """On a terminal, one redrawn line: a bar, done/total, overall ETA and the last job's times;
+    elsewhere (logs, CI) nothing here — plain log lines instead. --quiet turns both off."""
+
+    def enabled(self) -> bool:
+        import sys
+
+        return sys.stderr.isatty() and log.isEnabledFor(logging.INFO)
+
+    def show(self, line: str) -> None:
+        import re
+        import shutil
+        import sys
+
+        m = re.match(r"\[(\d+)/(\d+)", line)
+        done, total = (int(m.group(1)), int(m.group(2))) if m else (0, 1)
+        width = 24
+        filled = int(width * done / max(total, 1))
+        cols = shutil.get_terminal_size((100, 20)).columns
+        text = f"\r[{'#' * filled}{'.' * (width - filled)}] {line}"
+        sys.stderr.write(text[: cols - 1].ljust(cols - 1))
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+_BAR = _ProgressBar()
+
+
 class _Writer:
     """Writes, encodes and hashes job outputs on one background thread while the next job
     renders (``mi.render`` releases the GIL), and records finished jobs in the manifest in
@@ -287,7 +316,11 @@ class _Writer:
                             path=str(self.ds.root)) from None
         self.ds.exposure.update(exposure)
         self.ds.record(job_id, sorted(hashes), hashes)
-        log.info("%s (+ %.2f s writing)", message, t_write)
+        line = f"{message} (+ {t_write:.2f} s writing)"
+        if _BAR.enabled():
+            _BAR.show(line)
+        else:
+            log.info("%s", line)
 
     def drain(self, block: bool = False) -> None:
         while self.pending and (block or self.pending[0][1].done()):
