@@ -30,6 +30,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--preview", action="store_true",
                    help="a quick look: --resolution-scale 0.25 and --spp 16 unless given; output renders/<name>-preview/")
     r.add_argument("--no-report", action="store_true", help="skip writing DIR/report/index.html")
+    r.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local (default; Mitsuba uses every core) or dask: send the renders to a cluster")
+    r.add_argument("--scheduler", help="the Dask scheduler address for --executor dask, e.g. tcp://HOST:8786")
     r.add_argument("--export", action="append", metavar="FORMAT",
                    help="also export (colmap, mvsnet, middlebury, diligent, ply, opencv, all); repeatable")
     r.add_argument("--force", action="store_true", help="re-render everything; overwrite another scene's dataset")
@@ -68,7 +71,8 @@ def _cmd_render(args) -> int:
     overrides = Overrides(spp=spp, resolution_scale=scale, seed=args.seed)
     try:
         root = render_dataset(args.scene, args.out, variant=args.variant, overrides=overrides, force=args.force,
-                              suffix="-preview" if args.preview else "")
+                              suffix="-preview" if args.preview else "", executor=args.executor,
+                              scheduler=args.scheduler)
     except Interrupted as exc:
         sys.stderr.write(f"{exc}\n")
         return 130

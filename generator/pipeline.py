@@ -30,11 +30,20 @@ log = logging.getLogger(__name__)
 
 DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "benchmark.yaml"
 MANIFEST = "manifest.json"
+MANIFEST_INTERVAL = 1.0  # seconds between manifest rewrites during a run
+
+def _write_depth(p, a):
+    io.write_exr(p, {"Z": a})
+
+
+def _write_range(p, a):
+    io.write_exr(p, {"range": a})
+
 
 # Ground-truth layers: name → (file name, writer). Adding a layer is one entry.
 TRUTH_LAYERS = {
-    "depth": ("depth.exr", lambda p, a: io.write_exr(p, {"Z": a})),
-    "range": ("range.exr", lambda p, a: io.write_exr(p, {"range": a})),
+    "depth": ("depth.exr", _write_depth),
+    "range": ("range.exr", _write_range),
     "normal_camera": ("normal_camera.exr", io.write_exr_xyz),
     "normal_world": ("normal_world.exr", io.write_exr_xyz),
     "position": ("position.exr", io.write_exr_xyz),
@@ -104,6 +113,7 @@ class _Dataset:
         self.versions = versions
         self.files: dict[str, str] = {}
         self.camera_blocks: dict[str, str] = {}
+        self._last_manifest = float("-inf")
         self.job_inputs: dict[str, str] = {}
         self.pairs: dict[str, dict] = {}
         self.jobs: dict[str, dict] = {}
@@ -147,7 +157,14 @@ class _Dataset:
             self.files[rel] = hashes[rel] if hashes else io.sha256_file(self.root / rel)
         self.jobs[job_id] = {"hash": self.job_hash(job_id), "inputs": self.job_inputs.get(job_id, ""),
                              "files": sorted(rels), **extra}
-        self.write_manifest(complete=False)
+        # The manifest is rewritten (atomically) at most every MANIFEST_INTERVAL seconds, and at
+        # the end, on Ctrl-C and on errors: a crash loses at most that much bookkeeping — those
+        # jobs are redone on resume, to the same bytes — and a many-job run is not dominated by
+        # JSON (measured: 20 % of a 40-view preview when written after every job).
+        now = time.perf_counter()
+        if now - self._last_manifest >= MANIFEST_INTERVAL:
+            self.write_manifest(complete=False)
+            self._last_manifest = now
 
     def keep_only(self, job_ids: set[str], static: set[str]) -> None:
         """Forget jobs (and their files) that the current plan no longer has."""
@@ -247,6 +264,129 @@ def _write_unit(root: Path, unit, rgb: np.ndarray, scale: float | None,
         for rid, H, size in (warps or {}).get(shot.id, ()):
             exposure[rid] = write(rid, warp_image(image, H, size).astype(np.float32), used)
     return hashes, exposure
+
+
+class _Scenes:
+    """The Mitsuba scenes of a plan, one per lighting condition (built once), with the projector
+    texture of the unit being rendered set in place."""
+
+    def __init__(self, plan: Plan, mi, dr):
+        self.plan, self.mi, self.dr = plan, mi, dr
+        self.scenes: dict[tuple, object] = {}
+        self.current: dict[tuple, tuple] = {}
+        self.traversals: dict = {}  # lives as long as `scenes`, so the ids it is keyed by stay unique
+
+    def get(self, unit=None, objects: tuple[str, ...] | None = None):
+        from .mitsuba_scene import build_scene, set_projector_texture
+        from .projector import projector_texture
+
+        plan, mi, dr = self.plan, self.mi, self.dr
+        shot = unit[0] if unit else None
+        condition = shot.condition if shot is not None else ((), None, objects)
+        texture, key = None, None
+        if shot is not None and shot.projector is not None:
+            p = next(p for p in plan.scene.projectors if p.id == shot.projector)
+            if len(unit) == 1:
+                image = plan.patterns.image(shot)
+            else:  # one monochrome frame per channel
+                frames = [_mono(plan.patterns.image(s)) for s in unit]
+                frames += [np.zeros_like(frames[0])] * (3 - len(frames))
+                image = np.stack(frames, axis=-1)
+            texture = projector_texture(image, p.fill_factor)
+            key = tuple((s.pattern, s.frame.index) for s in unit)
+        if condition not in self.scenes:
+            proj = (shot.projector, plan.projectors[shot.projector], texture) if texture is not None else None
+            self.scenes[condition] = build_scene(mi, dr, plan.scene, plan.geometry, lights=list(condition[0]),
+                                                 projector=proj, objects=condition[2])
+        elif texture is not None and self.current.get(condition) != key:
+            set_projector_texture(mi, self.scenes[condition], shot.projector, texture, self.traversals)
+        if texture is not None:
+            self.current[condition] = key
+        return self.scenes[condition]
+
+
+def _render_unit(plan: Plan, scenes: _Scenes, unit) -> np.ndarray:
+    """(H, W, 3) float32 linear radiance of one render unit."""
+    from .mitsuba_scene import load_sensor
+    from .render import render_image
+
+    first = unit[0]
+    s = plan.scene.render
+    sensor = load_sensor(scenes.mi, scenes.dr, plan.cameras[first.camera], s.spp, s.sampler)
+    return render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
+
+
+# A worker process keeps the plan and the Mitsuba scenes of the scenes it has seen: it loads a
+# scene once and renders many of its jobs (keyed by scene file, overrides and variant).
+_WORKER_CACHE: dict[tuple, tuple] = {}
+
+
+def _worker_context(scene_file: str, overrides: Overrides, variant: str):
+    key = (scene_file, overrides, variant)
+    if key not in _WORKER_CACHE:
+        mi, dr, _ = backend.mitsuba(variant)
+        plan = make_plan(scene_file, overrides)
+        _WORKER_CACHE.clear()  # one scene at a time per worker
+        _WORKER_CACHE[key] = (plan, _Scenes(plan, mi, dr))
+    return _WORKER_CACHE[key]
+
+
+def _worker_truth(scene_file: str, overrides: Overrides, variant: str, camera_id: str, layers: dict):
+    plan, scenes = _worker_context(scene_file, overrides, variant)
+    objects_of = {s.camera: s.objects for s in plan.shots}
+    rectified_from = {p.first.id: p.first_source for _, p in plan.pairs}
+    rectified_from.update({p.second.id: p.second_source for _, p in plan.pairs})
+    point_lights = {light.id: np.array(light.position) for light in plan.scene.lights
+                    if isinstance(light, cfg.PointLight)}
+    cam = plan.cameras[camera_id]
+    out = _truth_outputs(scenes.mi, scenes.dr, scenes.get(None, objects_of.get(rectified_from.get(camera_id,
+                                                                                                    camera_id))),
+                         cam, len(plan.scene.objects), plan.projectors, point_lights, layers)
+    return out  # writers are module-level functions: they pickle by reference
+
+
+def _worker_unit(scene_file: str, overrides: Overrides, variant: str, job_id: str) -> np.ndarray:
+    plan, scenes = _worker_context(scene_file, overrides, variant)
+    unit = next(item for kind, jid, item in plan.jobs if jid == job_id)
+    return _render_unit(plan, scenes, unit)
+
+
+class _DaskCompute:
+    """Sends truth and render jobs to an existing Dask distributed cluster; writing, exposure
+    and the manifest stay here, in job order, so the dataset equals a local run's byte for byte.
+    Workers need the project installed and the scene file (and its meshes/patterns) at the same
+    path (a shared file system)."""
+
+    def __init__(self, scheduler: str | None, scene_file, overrides: Overrides, variant: str, plan: Plan):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise UserError("--executor dask needs the 'distributed' package: pip install distributed",
+                            path="--executor") from None
+        if not scheduler:
+            raise UserError("--executor dask needs --scheduler tcp://HOST:PORT", path="--scheduler")
+        try:
+            self.client = scheduler if not isinstance(scheduler, str) else Client(scheduler, timeout=30)
+        except (OSError, TimeoutError) as exc:
+            raise UserError(f"cannot reach the Dask scheduler {scheduler}: {exc}", path="--scheduler") from None
+        self.args = (str(Path(scene_file).resolve()), overrides, variant)
+        # submit everything now: workers stay busy while results come back in order
+        self.futures = {}
+        for kind, job_id, item in plan.jobs:
+            if kind == "shot":
+                self.futures[job_id] = self.client.submit(_worker_unit, *self.args, job_id, key=f"pb-{job_id}",
+                                                          pure=False)
+
+    def truth(self, camera_id: str, layers: dict):
+        return self.client.submit(_worker_truth, *self.args, camera_id, layers, pure=False).result()
+
+    def unit(self, job_id: str) -> np.ndarray:
+        return self.futures.pop(job_id).result()
+
+    def close(self) -> None:
+        for future in self.futures.values():
+            future.cancel()
+        self.client.close()
 
 
 class _ProgressBar:
@@ -808,7 +948,8 @@ def plan_table(scene_file=None, overrides: Overrides = Overrides(), out: str | P
 
 
 def render_dataset(scene_file: str | Path | None = None, out: str | Path | None = None, variant: str = "auto",
-                   overrides: Overrides = Overrides(), force: bool = False, suffix: str = "") -> Path:
+                   overrides: Overrides = Overrides(), force: bool = False, suffix: str = "",
+                   executor: str = "local", scheduler: str | None = None) -> Path:
     """Render ``scene_file`` (default: scenes/benchmark.yaml) into a dataset folder; return it.
 
     ``suffix`` is appended to the default folder name (renders/<scene name><suffix>)."""
@@ -859,39 +1000,10 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
         ds.files[rel] = io.sha256_file(root / rel)
         static.add(rel)
 
-    from .mitsuba_scene import build_scene, load_sensor, set_projector_texture
-    from .projector import projector_texture
-    from .render import render_image
 
-    scenes: dict[tuple, object] = {}
-    current_texture: dict[tuple, tuple] = {}
-    traversals: dict = {}  # lives as long as `scenes`, so the ids it is keyed by stay unique
-
-    def mitsuba_scene_for(unit: tuple[Shot, ...] | None, objects: tuple[str, ...] | None = None):
-        """The Mitsuba scene of a unit's lighting condition (built once), its texture set; with no
-        unit, the unlit scene of ``objects`` for ray casts."""
-        shot = unit[0] if unit else None
-        condition = shot.condition if shot is not None else ((), None, objects)
-        texture, key = None, None
-        if shot is not None and shot.projector is not None:
-            p = next(p for p in scene.projectors if p.id == shot.projector)
-            if len(unit) == 1:
-                image = patterns.image(shot)
-            else:  # one monochrome frame per channel
-                frames = [_mono(patterns.image(s)) for s in unit]
-                frames += [np.zeros_like(frames[0])] * (3 - len(frames))
-                image = np.stack(frames, axis=-1)
-            texture = projector_texture(image, p.fill_factor)
-            key = tuple((s.pattern, s.frame.index) for s in unit)
-        if condition not in scenes:
-            proj = (shot.projector, projectors[shot.projector], texture) if texture is not None else None
-            scenes[condition] = build_scene(mi, dr, scene, geometry, lights=list(condition[0]), projector=proj,
-                                            objects=condition[2])
-        elif texture is not None and current_texture.get(condition) != key:
-            set_projector_texture(mi, scenes[condition], shot.projector, texture, traversals)
-        if texture is not None:
-            current_texture[condition] = key
-        return scenes[condition]
+    scenes = _Scenes(plan, mi, dr)
+    mitsuba_scene_for = scenes.get
+    compute = _DaskCompute(scheduler, scene_file, overrides, chosen, plan) if executor == "dask" else None
 
     point_lights = {light.id: np.array(light.position) for light in scene.lights if isinstance(light, cfg.PointLight)}
     jobs = [(kind, item) for kind, _, item in plan.jobs]
@@ -964,8 +1076,11 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                     layers["noshadow"] = f"truth/{cam.id}/noshadow.png"
                 ds.truth[cam.id] = layers
                 if not ds.done(job_id):
-                    outputs = _truth_outputs(mi, dr, mitsuba_scene_for(None, objects_of.get(cam.id)), cam, len(scene.objects), projectors,
-                                             point_lights, layers)
+                    if compute is not None:
+                        outputs = compute.truth(cam.id, layers)
+                    else:
+                        outputs = _truth_outputs(mi, dr, mitsuba_scene_for(None, objects_of.get(cam.id)), cam,
+                                                 len(scene.objects), projectors, point_lights, layers)
                     writer.submit(job_id, lambda outputs=outputs: _write_outputs(root, outputs),
                                   f"truth {cam.id}: {cam.width}×{cam.height} px in %.2f s", t0)
             elif kind == "uniformity":
@@ -1003,10 +1118,11 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
                 unit: tuple[Shot, ...] = item
                 job_id = _unit_job(unit)
                 if not ds.done(job_id):
-                    mi_scene = mitsuba_scene_for(unit)
                     first = unit[0]
-                    sensor = load_sensor(mi, dr, cameras[first.camera], scene.render.spp, scene.render.sampler)
-                    rgb = render_image(mi, mi_scene, sensor, scene.render.spp, seeds[first.id])
+                    if compute is not None:
+                        rgb = compute.unit(job_id)
+                    else:
+                        rgb = _render_unit(plan, scenes, unit)
                     scale = sequence_exposure(unit, rgb)
                     warps = {s.id: warps_of.get(s.id, []) for s in unit}
                     sensor, K = plan.sensors[first.camera], cameras[first.camera].K
@@ -1016,12 +1132,21 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
             writer.drain()
             n_done += 1
         writer.close()
+        if compute is not None:
+            compute.close()
     except KeyboardInterrupt:
         writer.close()
+        if compute is not None:
+            compute.close()
         ds.write_manifest(complete=False)
         raise Interrupted(n_done, len(jobs), root) from None
     except BaseException:
-        writer.close()
+        try:
+            writer.close()
+        finally:
+            if compute is not None:
+                compute.close()
+            ds.write_manifest(complete=False)
         raise
     ds.write_manifest(complete=True)
     log.info("dataset %s: %d jobs in %.1f s (variant %s)", root, len(jobs), time.perf_counter() - t_start, chosen)
