@@ -1,6 +1,6 @@
 """The one orchestrator: load → expand → build → truth → render → write. The CLI only calls it.
 
-Every file is written atomically; the manifest is rewritten (atomically) after every job, with
+Every file is written atomically; the manifest is rewritten (atomically) at most once a second, with
 the jobs done so far and their input hashes, so an interrupted run resumes where it stopped:
 a job whose hash matches and whose files exist with their recorded sha256 is skipped.
 """
