@@ -106,9 +106,11 @@ def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
         return {c.id: c.scaled(block.preview_scale) if block.preview_scale != 1 else c for c in plan.cameras}
     intr = block.intrinsics.explicit()
     K = intr.matrix
+    dist = tuple(block.sensor.distortion) if block.sensor.distortion is not None else None
 
     def cam(cid: str, R: np.ndarray, C: np.ndarray) -> tuple[str, PinholeCamera]:
-        return cid, PinholeCamera(cid, intr.width, intr.height, K, np.asarray(R, float), np.asarray(C, float))
+        return cid, PinholeCamera(cid, intr.width, intr.height, K, np.asarray(R, float), np.asarray(C, float),
+                                  None, dist)
 
     out: list[tuple[str, PinholeCamera]] = []
     if isinstance(block, cfg.StationsBlock):
@@ -147,7 +149,7 @@ def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
                 Kk[0, 0] *= lens.image_distance / (block.focal_mm * 1e-3)
                 Kk[1, 1] *= lens.image_distance / (block.focal_mm * 1e-3)
             cid = f"{block.id}_{k:02d}"
-            out.append((cid, PinholeCamera(cid, intr.width, intr.height, Kk, R, C, lens)))
+            out.append((cid, PinholeCamera(cid, intr.width, intr.height, Kk, R, C, lens, dist)))
         if block.all_in_focus:
             out.append(cam(f"{block.id}_aif", R, C))
     elif isinstance(block, cfg.BaselineSweepBlock):

@@ -114,6 +114,8 @@ class PinholeCamera:
     C: np.ndarray
     # A thin lens (defocus); None: a pinhole.
     lens: ThinLens | None = None
+    # OpenCV radial-tangential distortion (k1, k2, p1, p2, k3) of normalised coordinates; None: none.
+    distortion: tuple | None = None
 
     @classmethod
     def from_config(cls, cfg: CameraConfig) -> PinholeCamera:
@@ -123,7 +125,9 @@ class PinholeCamera:
         thin = None
         if lens is not None:
             thin = ThinLens(lens.focal_mm, lens.resolved_f_number, lens.focus_distance, lens.pixel_pitch_um)
-        return cls(cfg.id, intr.width, intr.height, intr.matrix, R, C, thin)
+        sensor = getattr(cfg, "sensor", None)
+        dist = tuple(sensor.distortion) if sensor is not None and sensor.distortion is not None else None
+        return cls(cfg.id, intr.width, intr.height, intr.matrix, R, C, thin, dist)
 
     @property
     def t(self) -> np.ndarray:
@@ -144,13 +148,27 @@ class PinholeCamera:
         return (np.asarray(X_world, dtype=float) - self.C) @ self.R.T
 
     def project(self, X_world: np.ndarray) -> np.ndarray:
-        """(N, 3) world points → (N, 2) OpenCV pixel coordinates (u, v)."""
+        """(N, 3) world points → (N, 2) OpenCV pixel coordinates (u, v), distortion applied."""
         X = np.asarray(X_world, dtype=float).reshape(-1, 3)
+        if self.distortion is not None:
+            from .sensor_model import distort_points
+
+            Xc = self.world_to_camera(X)
+            xy = distort_points(Xc[:, :2] / Xc[:, 2:3], self.distortion)
+            return np.hstack([xy, np.ones((len(xy), 1))]) @ self.K[:2].T
         x = np.hstack([X, np.ones((len(X), 1))]) @ self.P.T
         return x[:, :2] / x[:, 2:3]
 
     def pixel_rays_camera(self) -> np.ndarray:
-        """(H, W, 3) float64: K⁻¹·(u, v, 1) at every pixel centre — camera frame, z = 1."""
+        """(H, W, 3) float64: the ray through every pixel centre — camera frame, z = 1.
+
+        K⁻¹·(u, v, 1) for a pinhole; with distortion, the undistorted direction whose distorted
+        projection is the pixel centre (ground truth is then in the distorted image's pixels).
+        """
+        if self.distortion is not None:
+            from .sensor_model import distorted_pixel_rays
+
+            return distorted_pixel_rays(self.K, self.distortion, self.width, self.height)
         v, u = np.mgrid[0 : self.height, 0 : self.width].astype(np.float64)
         uv1 = np.stack([u, v, np.ones_like(u)], axis=-1)
         return uv1 @ np.linalg.inv(self.K).T
@@ -164,7 +182,7 @@ class PinholeCamera:
         lens = self.lens
         if lens is not None:  # the same sensor area with fewer, larger pixels
             lens = ThinLens(lens.focal_mm, lens.f_number, lens.focus_distance, lens.pixel_pitch_um / sx)
-        return PinholeCamera(self.id, width, height, S @ self.K, self.R, self.C, lens)
+        return PinholeCamera(self.id, width, height, S @ self.K, self.R, self.C, lens, self.distortion)
 
     def to_json(self) -> dict:
         """The camera file's content (cameras/<id>.json)."""
@@ -178,7 +196,7 @@ class PinholeCamera:
             "t": (self.t + 0.0).tolist(),
             "C": (self.C + 0.0).tolist(),
             "P": (self.P + 0.0).tolist(),
-            "distortion": {"model": "none", "coefficients": []},
+            "distortion": self._distortion_json(),
             **({"lens": self.lens.to_json()} if self.lens is not None else {}),
             "conventions": {
                 "camera_frame": "x right, y down, z forward (OpenCV)",
@@ -189,10 +207,19 @@ class PinholeCamera:
             },
         }
 
+    def _distortion_json(self) -> dict:
+        if self.distortion is None:
+            return {"model": "none", "coefficients": []}
+        from .sensor_model import distortion_json
+
+        return distortion_json(self.distortion)
+
     @classmethod
     def from_json(cls, data: dict) -> PinholeCamera:
         lens = data.get("lens")
         thin = None if lens is None else ThinLens(lens["focal_mm"], lens["f_number"], lens["focus_distance_m"],
                                                   lens["pixel_pitch_um"])
+        coeffs = (data.get("distortion") or {}).get("coefficients") or None
         return cls(data["id"], int(data["width"]), int(data["height"]), np.array(data["K"], dtype=float),
-                   np.array(data["R"], dtype=float), np.array(data["C"], dtype=float), thin)
+                   np.array(data["R"], dtype=float), np.array(data["C"], dtype=float), thin,
+                   tuple(coeffs) if coeffs else None)

@@ -67,9 +67,7 @@ def _nonzero(fail, key: str, vector: tuple[float, ...]) -> None:
 
 
 def _check_sensor(fail, sensor) -> None:
-    if sensor.distortion is not None:
-        fail("sensor.distortion", "lens distortion is modelled (generator.sensor_model) but not rendered into "
-             "datasets yet; leave it out")
+    """Cross-checks of a sensor section (the sensor's own checks run when it is parsed)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -732,6 +730,8 @@ class TripletBlock(_Block):
 
     def _check(self, fail) -> None:
         super()._check(fail)
+        if self.sensor.distortion is not None:
+            fail("sensor.distortion", "rectification needs pinhole images: a triplet takes no lens distortion")
         if any(not b > 0 for b in self.baselines):
             fail("baselines", f"both baselines must be > 0, got {list(self.baselines)}")
         if self.convergent and self.center.look_at is None:

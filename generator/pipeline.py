@@ -306,14 +306,35 @@ class _Scenes:
 
 
 def _render_unit(plan: Plan, scenes: _Scenes, unit) -> np.ndarray:
-    """(H, W, 3) float32 linear radiance of one render unit."""
+    """(H, W, 3) float32 linear radiance of one render unit.
+
+    A camera with lens distortion is rendered as an oversampled pinhole image covering the whole
+    distorted frame, then resampled exactly into the distorted pixels (area average of
+    oversample² sub-positions per pixel, each undistorted exactly: generator.sensor_model).
+    """
+    from dataclasses import replace as _replace
+
     from .mitsuba_scene import load_sensor
     from .render import render_image
+    from .sensor_model import distorted_sample_positions, oversampled_camera, resample_to_distorted
 
     first = unit[0]
     s = plan.scene.render
-    sensor = load_sensor(scenes.mi, scenes.dr, plan.cameras[first.camera], s.spp, s.sampler)
-    return render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
+    cam = plan.cameras[first.camera]
+    if cam.distortion is None:
+        sensor = load_sensor(scenes.mi, scenes.dr, cam, s.spp, s.sampler)
+        return render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
+    factor = plan.sensors[cam.id].oversample
+    K_over, (w, h) = oversampled_camera(cam.K, cam.width, cam.height, cam.distortion, factor)
+    pinhole = _replace(cam, width=w, height=h, K=K_over, distortion=None)
+    sensor = load_sensor(scenes.mi, scenes.dr, pinhole, s.spp, s.sampler)
+    over = render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
+    key = ("positions", cam.id)
+    if key not in scenes.scenes:
+        scenes.scenes[key] = distorted_sample_positions(K_over, cam.K, cam.distortion, (cam.width, cam.height),
+                                                        factor)
+    return resample_to_distorted(over, K_over, cam.K, cam.distortion, (cam.width, cam.height), factor,
+                                 positions=scenes.scenes[key]).astype(np.float32)
 
 
 # A worker process keeps the plan and the Mitsuba scenes of the scenes it has seen: it loads a
