@@ -1050,7 +1050,7 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
     def sequence_exposure(unit, rgb) -> float | None:
         """One exposure per camera and projector sequence, as a real capture keeps (so a frame
         and its inverse compare in the PNGs too): set by the sequence's first rendered unit."""
-        from .sensor import exposure_scale
+        from .sensor_model import exposure_scale, sensor_channels
 
         key = sequence_of.get(unit[0].id)
         if key is None:
@@ -1058,8 +1058,10 @@ def render_dataset(scene_file: str | Path | None = None, out: str | Path | None 
         for sid, other in sequence_of.items():
             if other == key and sid in ds.exposure:
                 return ds.exposure[sid]
-        first = rgb if len(unit) == 1 else rgb[..., :1]  # the first frame alone: packing changes nothing
-        scale = exposure_scale(first)
+        # the first frame alone (packing changes nothing), metered as that camera's sensor meters
+        first = rgb if len(unit) == 1 else np.repeat(rgb[..., :1], 3, axis=-1)
+        config = plan.sensors[unit[0].camera]
+        scale = exposure_scale(sensor_channels(first, config), config.exposure)
         ds.exposure[unit[0].id] = scale  # seen by the next unit even before this one is written
         return scale
 

@@ -51,3 +51,15 @@ def test_noisy_sensor_is_seeded_and_has_the_model_variance(tmp_path, mitsuba):
     assert abs(dn.mean() / (g * 2000) - 1) < 0.01
     assert abs(dn.var() / (g * g * (2000 + 25)) - 1) < 0.15  # 768 pixels: ±5 % sampling error
     assert np.abs(a.image("cam")[..., 0] - 0.5).max() < 1e-5  # the EXR stays noiseless
+
+
+def test_a_sequence_keeps_the_sensors_exposure_rule(tmp_path, mitsuba):
+    """A Gray-code sequence shares one exposure, chosen by the camera's own rule (here EV 0 → 1)."""
+    data = _scene({"exposure": {"mode": "ev", "ev": 0.0}, "bit_depth": 8})
+    data["projectors"][0]["pattern"] = "graycode"
+    data["shots"] = [{"id": "sl", "projector": "lcd"}]
+    path = tmp_path / "seq.yaml"
+    path.write_text(yaml.safe_dump(data))
+    ds = dataset.load(render_dataset(path, tmp_path / "seq"))
+    assert len(ds.shots) > 10
+    assert set(ds.manifest["exposure"].values()) == {1.0}
