@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -145,7 +148,7 @@ def test_bad_overrides(capsys):
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in SCENES.glob("*.yaml")))
-def test_every_shipped_scene_renders(name, tmp_path):
+def test_every_shipped_scene_renders(name, tmp_path, mitsuba):
     root = render_dataset(SCENES / name, tmp_path / "out", overrides=Overrides(resolution_scale=0.1, spp=4))
     ds = dataset.load(root)
     assert ds.manifest["complete"] and ds.verify() == []
@@ -165,6 +168,37 @@ def test_every_shipped_scene_renders(name, tmp_path):
             assert any(p.is_file() for p in folder.rglob("*"))
         ref = ds.manifest["truth"]["reference_00"]
         assert {"mask", "noshadow", "uniformity", "discontinuity"} <= set(ref)  # the benchmark's masks
+    check_golden(name, root, mitsuba[2])
+
+
+GOLDEN = Path(__file__).resolve().parent / "data" / "golden_renders.json"
+
+
+def _golden_sha(path: Path) -> str:
+    """sha256 of a file; an export's plasterbench_export.json without its absolute dataset path."""
+    if path.name != "plasterbench_export.json":
+        return io.sha256_file(path)
+    info = json.loads(path.read_text())
+    info.pop("dataset", None)
+    return hashlib.sha256(json.dumps(info, sort_keys=True).encode()).hexdigest()
+
+
+def check_golden(name: str, root: Path, variant: str) -> None:
+    """Every file of the small render (and its exports) has the sha256 pinned in
+    tests/data/golden_renders.json: code moves and refactors must not change a byte.
+    After an intended change of output, rewrite the pins with PLASTERBENCH_UPDATE_GOLDEN=1."""
+    files = {p.relative_to(root).as_posix(): _golden_sha(p) for p in sorted(root.rglob("*")) if p.is_file()}
+    golden = json.loads(GOLDEN.read_text()) if GOLDEN.exists() else {}
+    if os.environ.get("PLASTERBENCH_UPDATE_GOLDEN"):
+        golden[name] = {"variant": variant, "files": files}
+        io.write_json(GOLDEN, dict(sorted(golden.items())))
+        return
+    assert name in golden, f"no golden hashes for {name}: run with PLASTERBENCH_UPDATE_GOLDEN=1"
+    if golden[name]["variant"] != variant:
+        pytest.skip(f"golden hashes were taken with {golden[name]['variant']}, this run uses {variant}")
+    expected = golden[name]["files"]
+    changed = sorted(k for k in set(files) | set(expected) if files.get(k) != expected.get(k))
+    assert not changed, f"{len(changed)} of {len(expected)} files differ from the golden render: {changed[:10]}"
 
 
 def test_moving_a_light_redoes_its_shadow_truth(sphere_scene, write_scene, tmp_path):
