@@ -30,13 +30,13 @@ sys.path.insert(0, str(ROOT / "bench"))
 def sample(scene_file: Path) -> None:
     from bench_render import load_model, scene_for
 
-    from generator import backend
-    from generator.acquisition import render_units
-    from generator.mitsuba_scene import build_scene, load_sensor
-    from generator.pipeline import _grey_scene, _is_mono
-    from generator.render import render_image
-    from generator.sensor import deliver_png16
-    from generator.truth import cast_truth
+    from generator.render import backend
+    from generator.cameras.acquisition import render_units
+    from generator.render.scene import build_scene, load_sensor
+    from generator.pipeline.run import _grey_scene, _is_mono
+    from generator.render.image import render_image
+    from generator.sensor.legacy import deliver_png16
+    from generator.truth.cast import cast_truth
     from generator import io
     import bench_render
 

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from generator import dataset
-from generator.pipeline import render_dataset
+from generator.dataset import reader as dataset
+from generator.pipeline.run import render_dataset
 
 
 def scene(pack: bool, width: int, height: int, spp: int) -> dict:

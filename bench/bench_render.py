@@ -19,7 +19,7 @@ Machines are noisy, so every headline is a RATIO of two timings taken side by si
    reported. Goal: ≤ 1.10.
    ``--pipeline-log`` runs plasterbench without ``--quiet`` and adds its own per-job times.
    The first run on a machine also pays drjit's kernel compilation (cached in ~/.drjit afterwards).
-2. Ground-truth share. ``generator.truth.cast_truth`` of one camera, warm (a second call), divided
+2. Ground-truth share. ``generator.truth.cast.cast_truth`` of one camera, warm (a second call), divided
    by one N-spp render of that camera, both in the bare subprocess. Goal: < 10 %.
 3. Sampler at equal time. One camera at half the resolution, ``ldsampler`` and ``independent`` at
    several spp, each warmed up once and timed on SAMPLER_RUNS seeds (median time). Noise is the
@@ -68,19 +68,19 @@ def pass_miss(ok: bool) -> str:
 
 
 def overrides_for(resolution_scale: float, spp: int | None):
-    from generator.pipeline import Overrides
+    from generator.pipeline.run import Overrides
 
     return Overrides(spp=spp, resolution_scale=None if resolution_scale == 1.0 else resolution_scale)
 
 
 def load_model(scene_file: Path, resolution_scale: float, spp: int | None):
     """(scene, geometry, cameras, shots) exactly as ``pipeline.render_dataset`` prepares them."""
-    from generator import config as cfg
-    from generator.acquisition import expand
-    from generator.geometry import scene_geometry
-    from generator.pipeline import apply_overrides
+    from generator.scene import config as cfg
+    from generator.cameras.acquisition import expand
+    from generator.scene.geometry import scene_geometry
+    from generator.pipeline.run import apply_overrides
 
-    from generator.pipeline import _Patterns
+    from generator.pipeline.run import _Patterns
 
     scene = apply_overrides(cfg.load_scene(scene_file), overrides_for(resolution_scale, spp))
     geometry = scene_geometry(scene, scene_file)
@@ -95,8 +95,8 @@ _MODEL: dict = {}
 
 def scene_for(mi, dr, scene, geometry, shot, cache: dict):
     """The Mitsuba scene of a shot's condition with its projector frame set, as the pipeline builds it."""
-    from generator.mitsuba_scene import build_scene, set_projector_texture
-    from generator.projector import projector_texture
+    from generator.render.scene import build_scene, set_projector_texture
+    from generator.cameras.projector import projector_texture
 
     texture = None
     if shot.projector is not None:
@@ -119,11 +119,11 @@ def bare_child(args) -> int:
     t_begin = time.time()  # after interpreter start-up and this file's imports (numpy)
     scene, geometry, cameras, shots = load_model(Path(args.scene), args.resolution_scale, args.spp)
     t_model = time.time()
-    from generator import backend
+    from generator.render import backend
 
     mi, dr, variant = backend.mitsuba("auto")
     t_import = time.time()
-    from generator.mitsuba_scene import build_scene, load_sensor
+    from generator.render.scene import build_scene, load_sensor
 
     # As the pipeline does: one Mitsuba scene per lighting condition, one sensor per shot.
     mi_scenes: dict = {}
@@ -145,11 +145,11 @@ def bare_child(args) -> int:
     t_rendered = time.time()
 
     # Not part of the bare time: the pipeline's other work, for the breakdown and the truth share.
-    from generator import config as cfg
+    from generator.scene import config as cfg
     from generator import io
-    from generator import truth as gt
-    from generator.pipeline import TRUTH_LAYERS
-    from generator.sensor import deliver_png16
+    from generator.truth import cast as gt
+    from generator.pipeline.run import TRUTH_LAYERS
+    from generator.sensor.legacy import deliver_png16
 
     out = Path(args.bare_child_dir)
     written: list[Path] = []
@@ -361,10 +361,10 @@ def loglog_fit(x, y) -> tuple[float, float]:
 
 
 def sampler_study(args) -> dict:
-    from generator import backend
-    from generator.mitsuba_scene import build_scene, load_sensor
-    from generator.render import render_image
-    from generator.truth import cast_truth
+    from generator.render import backend
+    from generator.render.scene import build_scene, load_sensor
+    from generator.render.image import render_image
+    from generator.truth.cast import cast_truth
 
     scale = SAMPLER_SCALE * args.resolution_scale
     scene, geometry, cameras, shots = load_model(Path(args.scene), scale, None)

@@ -1,5 +1,5 @@
 """`python -m generator` is the `plasterbench` command."""
 
-from .cli import main
+from generator.cli.app import main
 
 raise SystemExit(main())

@@ -10,7 +10,7 @@ stay as they are; only the text between ``<!-- BEGIN GENERATED: x -->`` and
   its frames (indices 0, n/4, n/2, 3n/4) as a 2×2 mosaic, each the central half of the
   frame (512×384 of 1024×768) reduced 8×.
 
-Descriptors are computed at the projector's default 1024×768 (generator.patterns.describe).
+Descriptors are computed at the projector's default 1024×768 (generator.scene.patterns.describe).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 from generator.io import write_png  # noqa: E402
-from generator.patterns import GENERATORS, describe, list_patterns, load_pattern  # noqa: E402
+from generator.scene.patterns import GENERATORS, describe, list_patterns, load_pattern  # noqa: E402
 
 THUMB_W, THUMB_H = 128, 96
 

@@ -46,6 +46,6 @@ def write_scene(tmp_path):
 @pytest.fixture(scope="session")
 def mitsuba():
     """(mi, dr, variant) with the variant `auto` picks on this machine."""
-    from generator import backend
+    from generator.render import backend
 
     return backend.mitsuba("auto")

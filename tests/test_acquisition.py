@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from generator import config as cfg
-from generator import dataset
-from generator.acquisition import block_cameras, expand
-from generator.pipeline import render_dataset
+from generator.scene import config as cfg
+from generator.dataset import reader as dataset
+from generator.cameras.acquisition import block_cameras, expand
+from generator.pipeline.run import render_dataset
 
 INTR = {"width": 96, "height": 72, "fx": 100.0, "fy": 100.0, "cx": 47.5, "cy": 35.5}
 TT_INTR = {**INTR, "fx": 300.0, "fy": 300.0}
@@ -101,7 +101,7 @@ def test_turntable_equals_turning_the_objects(tmp_path, mitsuba):
 
 
 def test_turntable_refuses_point_lights(tmp_path, capsys):
-    from generator import cli
+    from generator.cli import app as cli
 
     data = _base(acquisition=[{"id": "tt", "type": "turntable", "intrinsics": INTR, "steps": 2,
                                "camera": {"position": [0, -1, 0.5], "look_at": [0, 0, 0]},
@@ -170,7 +170,7 @@ def test_photometric_stereo_recovers_normals(photometric):
 
 
 def test_sweep_tables_and_pairs(tmp_path):
-    from generator.pipeline import _write_block_tables
+    from generator.pipeline.run import _write_block_tables
 
     data = _base(acquisition=[
         {"id": "bs", "type": "baseline_sweep", "intrinsics": INTR, "baselines": [0.1, 0.2, 0.4],

@@ -9,7 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from generator import backend, dataset
+from generator.render import backend
+from generator.dataset import reader as dataset
 from generator.errors import UserError
 
 from .conftest import SCENES
@@ -25,7 +26,7 @@ def test_libllvm_candidates_are_newest_first():
 
 
 def _env_after_import(env_value):
-    code = "import os, generator.backend as b; b.configure_llvm(); print(os.environ['DRJIT_LIBLLVM_PATH'])"
+    code = "import os, generator.render.backend as b; b.configure_llvm(); print(os.environ['DRJIT_LIBLLVM_PATH'])"
     env = {k: v for k, v in os.environ.items() if k != "DRJIT_LIBLLVM_PATH"}
     if env_value is not None:
         env["DRJIT_LIBLLVM_PATH"] = env_value

@@ -7,8 +7,8 @@ import sys
 
 import numpy as np
 
-from generator import config as cfg
-from generator.camera import CAMERA_PRESETS, PinholeCamera
+from generator.scene import config as cfg
+from generator.cameras.camera import CAMERA_PRESETS, PinholeCamera
 
 
 def _camera(K=None):
@@ -74,7 +74,7 @@ def test_camera_json_round_trip():
 
 
 def test_model_modules_do_not_import_mitsuba():
-    code = ("import sys, generator.config, generator.camera, generator.geometry, generator.dataset, "
-            "generator.acquisition; print('mitsuba' in sys.modules, 'drjit' in sys.modules)")
+    code = ("import sys, generator.scene.config, generator.cameras.camera, generator.scene.geometry, generator.dataset.reader, "
+            "generator.cameras.acquisition; print('mitsuba' in sys.modules, 'drjit' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]

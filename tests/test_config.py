@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from generator import cli
-from generator import config as cfg
+from generator.cli import app as cli
+from generator.scene import config as cfg
 from generator.errors import UserError
 
 from .conftest import SCENES
@@ -162,7 +162,7 @@ def test_mesh_path_is_relative_to_the_scene_file(sphere_scene, write_scene, tmp_
     trimesh.creation.box((0.1, 0.1, 0.1)).export(tmp_path / "meshes" / "cube.stl")
     sphere_scene["objects"].append({"id": "cube", "shape": "mesh", "file": "meshes/cube.stl",
                                     "position": [0.3, 0, 0.05], "scale": 0.5})
-    from generator.geometry import scene_geometry
+    from generator.scene.geometry import scene_geometry
 
     scene = cfg.load_scene(write_scene(sphere_scene))
     assert scene.objects[2].file == str(tmp_path / "meshes" / "cube.stl")  # absolute in the resolved scene

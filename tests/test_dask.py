@@ -7,7 +7,7 @@ import json
 import pytest
 import yaml
 
-from generator.pipeline import render_dataset
+from generator.pipeline.run import render_dataset
 
 from .test_resume import SCENE
 
@@ -33,7 +33,7 @@ def test_dask_cluster_equals_local_run(tmp_path, mitsuba):
 
 
 def test_dask_needs_a_scheduler(tmp_path, capsys):
-    from generator import cli
+    from generator.cli import app as cli
 
     path = tmp_path / "scene.yaml"
     path.write_text(yaml.safe_dump(SCENE))

@@ -10,8 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from generator import cli, dataset, io
-from generator.pipeline import Overrides, render_dataset
+from generator.cli import app as cli
+from generator.dataset import reader as dataset
+from generator import io
+from generator.pipeline.run import Overrides, render_dataset
 
 from .conftest import SCENES
 
@@ -160,7 +162,7 @@ def test_every_shipped_scene_renders(name, tmp_path, mitsuba):
     for cid in ds.cameras:
         assert (ds.truth(cid, "mask") > 0).mean() > 0.1, cid  # the objects are in view
     if name == "benchmark.yaml":  # every export format is written for the default scene
-        from generator.export import EXPORTERS, export_dataset
+        from generator.export.formats import EXPORTERS, export_dataset
 
         written = export_dataset(root, ["all"])
         assert set(written) == set(EXPORTERS)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
-from generator import dataset
-from generator.camera import PinholeCamera, ThinLens
-from generator.pipeline import render_dataset
+from generator.dataset import reader as dataset
+from generator.cameras.camera import PinholeCamera, ThinLens
+from generator.pipeline.run import render_dataset
 
 from .test_projection import POINTS, _camera, _centroids
 

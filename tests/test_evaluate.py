@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from generator import dataset, io
+from generator.dataset import reader as dataset
+from generator import io
 from generator.errors import UserError
-from generator.evaluate import (
+from generator.evaluate.core import (
     Reconstruction,
     Settings,
     default_output,
@@ -25,8 +26,8 @@ from generator.evaluate import (
     textureless,
     write_evaluation,
 )
-from generator.evaluate_io import write_colored_ply, write_pfm
-from generator.pipeline import Overrides, render_dataset
+from generator.evaluate.inputs import write_colored_ply, write_pfm
+from generator.pipeline.run import Overrides, render_dataset
 
 from .conftest import ROOT, SCENES
 
@@ -53,9 +54,9 @@ def _masks(result):
 
 
 def test_import_loads_no_renderer():
-    code = ("import sys, generator.evaluate, generator.evaluate_cli, generator.evaluate_io, "
-            "generator.evaluate_metrics, generator.evaluate_surface, generator.evaluate_register, "
-            "generator.evaluate_report; "
+    code = ("import sys, generator.evaluate.core, generator.cli.evaluate, generator.evaluate.inputs, "
+            "generator.evaluate.metrics, generator.evaluate.surface, generator.evaluate.register, "
+            "generator.evaluate.report; "
             "bad = [m for m in sys.modules if m.split('.')[0] in ('mitsuba', 'drjit')]; "
             "print(bad); sys.exit(1 if bad else 0)")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
@@ -199,7 +200,7 @@ def test_truth_cloud_scores_perfectly(sphere, tmp_path):
 
 
 def test_tables_of_every_kind(sphere, tmp_path):
-    from generator.evaluate_report import format_table
+    from generator.evaluate.report import format_table
 
     root, ds = sphere
     np.save(tmp_path / "n.npy", ds.truth("cam0", "normal_camera"))
@@ -277,7 +278,7 @@ def test_discontinuity_rule():
 
 
 def _parser():
-    from generator import evaluate_cli
+    from generator.cli import evaluate as evaluate_cli
 
     p = argparse.ArgumentParser(prog="plasterbench")
     evaluate_cli.add_parser(p.add_subparsers(dest="command"))
@@ -285,7 +286,7 @@ def _parser():
 
 
 def test_cli_writes_json_pictures_and_table(sphere, gt_depth, capsys):
-    from generator import evaluate_cli
+    from generator.cli import evaluate as evaluate_cli
 
     root, ds = sphere
     depth, tmp = gt_depth
@@ -336,7 +337,7 @@ def test_cli_help_explains_everything(capsys):
     (["--depth", "{tmp}/gt.npy", "--tolerance", "-1"], "--tolerance: must be > 0 metres"),
 ])
 def test_cli_errors_are_clear(sphere, gt_depth, argv, message):
-    from generator import evaluate_cli
+    from generator.cli import evaluate as evaluate_cli
 
     root, ds = sphere
     depth, tmp = gt_depth

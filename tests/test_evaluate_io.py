@@ -11,7 +11,7 @@ import trimesh
 
 from generator import io
 from generator.errors import UserError
-from generator.evaluate_io import MapRequest, read_map, read_pfm, read_surface, write_colored_ply, write_pfm
+from generator.evaluate.inputs import MapRequest, read_map, read_pfm, read_surface, write_colored_ply, write_pfm
 
 
 def _independent_pfm(path, rows_top_to_bottom, little_endian: bool, header_sep: bytes = b"\n") -> None:

@@ -1,4 +1,4 @@
-"""Every figure of generator.evaluate_metrics on hand-made inputs with known answers.
+"""Every figure of generator.evaluate.metrics on hand-made inputs with known answers.
 
 One shared tolerance (colour-science style): the answers below are exact up to float64
 round-off of a few operations.
@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from generator import evaluate_metrics as em
+from generator.evaluate import metrics as em
 
 TOL = 1e-12
 nan, inf = math.nan, math.inf

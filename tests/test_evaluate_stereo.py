@@ -20,13 +20,13 @@ import numpy as np
 import pytest
 import yaml
 
-from generator import dataset
-from generator.config import Pose
+from generator.dataset import reader as dataset
+from generator.scene.config import Pose
 from generator.errors import UserError
-from generator.evaluate import Reconstruction, Settings, evaluate, rectified_pair
-from generator.evaluate_io import write_pfm
-from generator.evaluate_report import format_table
-from generator.pipeline import render_dataset
+from generator.evaluate.core import Reconstruction, Settings, evaluate, rectified_pair
+from generator.evaluate.inputs import write_pfm
+from generator.evaluate.report import format_table
+from generator.pipeline.run import render_dataset
 
 W, H, F, BASELINE = 160, 120, 200.0, 0.12
 NUM_DISPARITIES, BLOCK = 32, 5
@@ -171,7 +171,7 @@ def test_pairs_that_are_not_rectified(pair):
 
 
 def test_cli_on_the_pair(pair, matched, capsys):
-    from generator import evaluate_cli
+    from generator.cli import evaluate as evaluate_cli
 
     root, ds, base = pair
     p = argparse.ArgumentParser(prog="plasterbench")

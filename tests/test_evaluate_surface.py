@@ -10,10 +10,10 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from generator import shapes
-from generator.evaluate_metrics import half_norm
-from generator.evaluate_register import Similarity, register_similarity, umeyama
-from generator.evaluate_surface import (
+from generator.scene import shapes
+from generator.evaluate.metrics import half_norm
+from generator.evaluate.register import Similarity, register_similarity, umeyama
+from generator.evaluate.surface import (
     ExactSurface,
     TriangleMeshDistance,
     border_points,
@@ -23,7 +23,7 @@ from generator.evaluate_surface import (
     roughness,
     self_intersecting_faces,
 )
-from generator.geometry import MeshGeometry, RectangleGeometry, SphereGeometry
+from generator.scene.geometry import MeshGeometry, RectangleGeometry, SphereGeometry
 
 TOL = 1e-14
 

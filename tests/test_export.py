@@ -1,4 +1,4 @@
-"""Exports (generator.export): every format read back by an independent reader written here
+"""Exports (generator.export.formats): every format read back by an independent reader written here
 (numpy, OpenCV, trimesh — never the writer's code), and its geometry checked against the truth."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import pytest
 import trimesh
 import yaml
 
-from generator import dataset
+from generator.dataset import reader as dataset
 from generator.errors import UserError
 
 FORMATS = ["colmap", "mvsnet", "middlebury", "diligent", "ply", "opencv"]
@@ -53,7 +53,7 @@ def _scene() -> dict:
 
 
 def _cli(argv: list[str]) -> int:
-    from generator import export_cli
+    from generator.cli import export as export_cli
 
     p = argparse.ArgumentParser(prog="plasterbench")
     sub = p.add_subparsers(dest="command")
@@ -63,7 +63,7 @@ def _cli(argv: list[str]) -> int:
 
 @pytest.fixture(scope="module")
 def ds(tmp_path_factory, mitsuba):
-    from generator.pipeline import render_dataset
+    from generator.pipeline.run import render_dataset
 
     tmp = tmp_path_factory.mktemp("export")
     path = tmp / "scene.yaml"
@@ -200,7 +200,7 @@ def test_colmap_reprojects_truth_onto_its_pixels(ds):
 
 
 def test_colmap_opencv_model_with_distortion(ds, tmp_path):
-    from generator.export import ExportOptions, export
+    from generator.export.formats import ExportOptions, export
 
     copy = tmp_path / "dist"
     shutil.copytree(ds.root, copy, ignore=shutil.ignore_patterns("exports"))
@@ -224,7 +224,7 @@ def test_colmap_opencv_model_with_distortion(ds, tmp_path):
 
 
 def test_shot_filter_and_bad_input(ds, tmp_path):
-    from generator.export import ExportOptions, export
+    from generator.export.formats import ExportOptions, export
 
     out = export(ds, "colmap", ExportOptions(shot_filter="lit"), out=tmp_path / "lit")
     _, images, points = _read_colmap(out / "sparse" / "0")

@@ -15,8 +15,8 @@ import sys
 import numpy as np
 import pytest
 
-from generator import networks as nw
-from generator.camera import PinholeCamera
+from generator.cameras import networks as nw
+from generator.cameras.camera import PinholeCamera
 from generator.errors import UserError
 
 TOL = 1e-9
@@ -292,7 +292,7 @@ def test_coverage():
 
 
 def test_import_does_not_load_mitsuba():
-    code = "import sys, generator.networks; print('mitsuba' in sys.modules)"
+    code = "import sys, generator.cameras.networks; print('mitsuba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 

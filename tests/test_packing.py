@@ -7,8 +7,9 @@ import json
 import numpy as np
 import yaml
 
-from generator import dataset, io
-from generator.pipeline import render_dataset
+from generator.dataset import reader as dataset
+from generator import io
+from generator.pipeline.run import render_dataset
 
 
 def _scene(pack: bool, albedo=0.8) -> dict:

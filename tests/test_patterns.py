@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import yaml
 
-from generator import patterns as P
-from generator import patterns_cli
+from generator.scene import patterns as P
+from generator.cli import patterns as patterns_cli
 from generator.errors import UserError
 
 SMALL = (160, 120)
@@ -444,7 +444,7 @@ def test_cli_render_describe_list(tmp_path, capsys):
 
 
 def test_library_imports_no_renderer():
-    """generator.patterns is numpy-only (PNG/EXR readers are imported lazily from generator.io)."""
+    """generator.scene.patterns is numpy-only (PNG/EXR readers are imported lazily from generator.io)."""
     import ast
     import inspect
 

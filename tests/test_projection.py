@@ -9,10 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from generator import config as cfg
-from generator.camera import PinholeCamera
-from generator.mitsuba_scene import load_sensor
-from generator.render import render_image
+from generator.scene import config as cfg
+from generator.cameras.camera import PinholeCamera
+from generator.render.scene import load_sensor
+from generator.render.image import render_image
 
 W, H = 160, 120
 POINTS = [(0.0, 0.0, 0.05), (0.12, 0.06, 0.0), (-0.1, -0.05, 0.12)]

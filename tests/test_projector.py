@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from generator import dataset, io
-from generator.pipeline import render_dataset
+from generator.dataset import reader as dataset
+from generator import io
+from generator.pipeline.run import render_dataset
 
 PW, PH = 40, 30  # projector pixels
 
@@ -108,7 +109,7 @@ def test_lcd_fill_factor_darkens_by_the_emitting_area(tmp_path, mitsuba):
     share of the light, and a camera finer than the LCD raster sees the dark grid."""
     import yaml
 
-    from generator.projector import lit_subtexels
+    from generator.cameras.projector import lit_subtexels
 
     io.write_exr_rgb(tmp_path / "white.exr", np.ones((PH, PW, 3), np.float32))
     means = {}
@@ -140,7 +141,7 @@ def test_lcd_fill_factor_darkens_by_the_emitting_area(tmp_path, mitsuba):
 def test_unsafe_shot_ids_and_unknown_patterns_are_user_errors(tmp_path, capsys):
     import yaml
 
-    from generator import cli
+    from generator.cli import app as cli
 
     io.write_exr_rgb(tmp_path / "my pattern.exr", np.ones((PH, PW, 3), np.float32))
     path = tmp_path / "scene.yaml"

@@ -10,8 +10,8 @@ import cv2
 import numpy as np
 import pytest
 
-from generator.camera import PinholeCamera
-from generator.rectify import (
+from generator.cameras.camera import PinholeCamera
+from generator.cameras.rectify import (
     correspondence_errors,
     depth_from_disparity,
     discontinuity_mask,
@@ -94,7 +94,7 @@ def cast(cam: PinholeCamera, uv: np.ndarray | None = None) -> tuple[np.ndarray, 
 
 
 def truth(cam: PinholeCamera) -> tuple[np.ndarray, np.ndarray]:
-    """(H, W) float32 depth and (H, W, 3) float32 position, as generator.truth delivers them."""
+    """(H, W) float32 depth and (H, W, 3) float32 position, as generator.truth.cast delivers them."""
     depth, pos = cast(cam)
     return depth.reshape(cam.height, cam.width).astype(np.float32), pos.reshape(cam.height, cam.width, 3).astype(
         np.float32)
@@ -476,6 +476,6 @@ def test_invalid_pairs():
 
 
 def test_rectify_does_not_import_mitsuba():
-    code = "import sys, generator.rectify; print('mitsuba' in sys.modules)"
+    code = "import sys, generator.cameras.rectify; print('mitsuba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False"]

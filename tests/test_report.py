@@ -21,9 +21,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from generator import dataset
-from generator.pipeline import render_dataset
-from generator.report import write_report
+from generator.dataset import reader as dataset
+from generator.pipeline.run import render_dataset
+from generator.report.page import write_report
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 
@@ -361,7 +361,7 @@ def test_report_renders_in_chromium(tiny, chromium, tmp_path):
 def test_report_command(tiny, tmp_path, capsys):
     import argparse
 
-    from generator import report_cli
+    from generator.cli import report as report_cli
     from generator.errors import UserError
 
     parser = argparse.ArgumentParser(prog="plasterbench")

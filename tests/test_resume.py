@@ -14,8 +14,9 @@ import time
 import pytest
 import yaml
 
-from generator import cli, io
-from generator.pipeline import render_dataset
+from generator.cli import app as cli
+from generator import io
+from generator.pipeline.run import render_dataset
 
 POSE = {"look_at": [0.0, 0.0, 0.05]}
 SCENE = {
@@ -100,7 +101,7 @@ def test_changed_light_rerenders_only_its_shots(tmp_path, mitsuba, capsys):
 def test_write_failure_is_a_clear_error(tmp_path, mitsuba, monkeypatch, capsys):
     import errno
 
-    from generator import pipeline
+    from generator.pipeline import run as pipeline
 
     path = tmp_path / "scene.yaml"
     data = json.loads(json.dumps(SCENE))

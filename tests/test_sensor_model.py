@@ -9,10 +9,10 @@ import cv2
 import numpy as np
 import pytest
 
-from generator import sensor_model as sm
+from generator.sensor import model as sm
 from generator.errors import UserError
-from generator.schema import parse_dataclass, to_plain
-from generator.sensor import deliver_png16
+from generator.scene.schema import parse_dataclass, to_plain
+from generator.sensor.legacy import deliver_png16
 
 # Realistic lens (the example): barrel, slight decentring.
 COEFFS = (-0.2, 0.05, 1e-3, -5e-4, 0.0)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import yaml
 
-from generator import dataset
-from generator.pipeline import render_dataset
+from generator.dataset import reader as dataset
+from generator.pipeline.run import render_dataset
 
 
 def _scene(sensor: dict) -> dict:

@@ -1,4 +1,4 @@
-"""Tests for generator.shapes: closed meshes, analytic articles, placement, I/O."""
+"""Tests for generator.scene.shapes: closed meshes, analytic articles, placement, I/O."""
 
 import math
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from generator import shapes
-from generator.shapes import (
+from generator.scene import shapes
+from generator.scene.shapes import (
     PRIMITIVES,
     HEIGHT_FUNCTIONS,
     angular_planes_height,

@@ -1,6 +1,6 @@
 """Structured light: rendered Gray-code and colour-spectrum sequences agree with the projector truth.
 
-The decoder here is deliberately plain and independent of generator.patterns: it reads the
+The decoder here is deliberately plain and independent of generator.scene.patterns: it reads the
 manifest's ``shots[].projector`` entries (pattern, frame, bit, axis, inverse), decides each bit
 as regular > inverse (FORMATS.md, OpenCV's GrayCodePattern), turns Gray into binary with its
 own XOR loop, and compares the code with ``round(projector_<id>_uv)`` over the pixels that the
@@ -23,8 +23,10 @@ import numpy as np
 import pytest
 import yaml
 
-from generator import cli, dataset, io
-from generator.pipeline import render_dataset
+from generator.cli import app as cli
+from generator.dataset import reader as dataset
+from generator import io
+from generator.pipeline.run import render_dataset
 
 from .conftest import ROOT, SCENES
 

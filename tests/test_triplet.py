@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from generator import dataset
-from generator.camera import PinholeCamera
-from generator.pipeline import render_dataset
-from generator.rectify import correspondence_errors, rectify_pair
+from generator.dataset import reader as dataset
+from generator.cameras.camera import PinholeCamera
+from generator.pipeline.run import render_dataset
+from generator.cameras.rectify import correspondence_errors, rectify_pair
 
 
 def _scene(pattern: str) -> dict:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from generator import config as cfg
-from generator.acquisition import expand
-from generator.geometry import scene_geometry
-from generator.mitsuba_scene import build_scene
-from generator.truth import cast_truth
+from generator.scene import config as cfg
+from generator.cameras.acquisition import expand
+from generator.scene.geometry import scene_geometry
+from generator.render.scene import build_scene
+from generator.truth.cast import cast_truth
 
 from .conftest import SCENES
 

@@ -1,0 +1,295 @@
+"""Acquisition: expand a scene's cameras and shot groups into shots (numpy only; no renderer).
+
+A Shot is one image: a camera × a lighting condition × a projector pattern frame.
+
+- No ``shots`` section: one shot per camera with every light and projector on, under the
+  projector's own pattern; shot id = camera id (a sequence pattern gives one shot per frame,
+  ``<camera>__<frame id>``).
+- A ``shots`` section: each group gives, for each of its cameras, one shot per frame of its
+  pattern (``<camera>__<frame id>``), or one shot ``<camera>__<group id>`` with the projector off.
+"""
+
+from __future__ import annotations
+
+import re
+import zlib
+
+import numpy as np
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from generator.scene import config as cfg
+from generator.cameras.camera import PinholeCamera
+from generator.errors import UserError
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One frame of a projector pattern: its id (used in shot ids) and what tools need to know."""
+
+    id: str
+    name: str
+    index: int = 0
+    bit: int | None = None
+    axis: str | None = None
+    inverse: bool = False
+    kind: str = "texture"
+    # Frames in the pattern (1: a texture; more: a coded sequence).
+    sequence_length: int = 1
+    # Generator extras a decoder needs (bits, stripe_px, n, step ...), as sorted (key, value) pairs.
+    info: tuple = ()
+
+
+@dataclass(frozen=True)
+class Shot:
+    """One image to render."""
+
+    id: str
+    camera: str
+    block: str
+    lights: tuple[str, ...]
+    projector: str | None = None
+    pattern: str | None = None
+    frame: Frame | None = None
+    # Object ids in view (a turntable's objects); None: every object of the scene.
+    objects: tuple[str, ...] | None = None
+    extra: dict = field(default_factory=dict, compare=False, hash=False)
+
+    def seed(self, base_seed: int) -> int:
+        """The sampler seed of this shot: decorrelated across shots, stable across runs."""
+        return zlib.crc32(f"{base_seed}:{self.id}".encode()) & 0x7FFFFFFF
+
+    @property
+    def condition(self) -> tuple:
+        """What the Mitsuba scene depends on: the lights on, the projector on, the objects in view."""
+        return (self.lights, self.projector, self.objects)
+
+    def manifest_entry(self, focus_distance: float | None = None) -> dict:
+        projector = None
+        if self.projector is not None and self.frame is not None:
+            f = self.frame
+            projector = {**dict(f.info), "id": self.projector, "pattern": f.name, "frame": f.id, "index": f.index,
+                         "bit": f.bit, "axis": f.axis, "inverse": f.inverse, "kind": f.kind}
+        return {"id": self.id, "camera": self.camera, "block": self.block, "lights": list(self.lights),
+                "projector": projector, "focus_distance": focus_distance,
+                "images": {"exr": f"images/{self.id}.exr", "png": f"images/{self.id}.png"}}
+
+
+_SAFE_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,199}$")
+
+FramesOf = Callable[[str, str], Sequence[Frame]]  # (projector id, pattern) → frames
+
+
+def _rotation(axis, degrees: float) -> np.ndarray:
+    """(3, 3) rotation by ``degrees`` about unit ``axis`` (right-hand rule), Rodrigues' formula."""
+    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    a = np.radians(degrees)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * K @ K
+
+
+def _look_at(C: np.ndarray, target, up) -> np.ndarray:
+    return cfg.Pose(position=tuple(C), look_at=tuple(target), up=tuple(up)).world_to_camera()[0]
+
+
+def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
+    """The cameras of an acquisition block, by id, in their order."""
+    from generator.cameras import networks
+
+    if isinstance(block, cfg.DistanceSweepBlock):
+        rigs = networks.distance_sweep(block.target, block.direction, block.distances, block.rig_baseline,
+                                       block.focal_mm, block.pixel_pitch_um, tuple(block.resolution),
+                                       converge=block.converge, prefix=f"{block.id}_")
+        return {c.id: c.scaled(block.preview_scale) if block.preview_scale != 1 else c for pair in rigs for c in pair}
+    if isinstance(block, cfg.PanoramaBlock):
+        plan = panorama_plan(block)  # planned at the full sensor; a preview only resamples the images
+        return {c.id: c.scaled(block.preview_scale) if block.preview_scale != 1 else c for c in plan.cameras}
+    intr = block.intrinsics.explicit()
+    K = intr.matrix
+    dist = tuple(block.sensor.distortion) if block.sensor.distortion is not None else None
+
+    def cam(cid: str, R: np.ndarray, C: np.ndarray) -> tuple[str, PinholeCamera]:
+        return cid, PinholeCamera(cid, intr.width, intr.height, K, np.asarray(R, float), np.asarray(C, float),
+                                  None, dist)
+
+    out: list[tuple[str, PinholeCamera]] = []
+    if isinstance(block, cfg.StationsBlock):
+        out = [cam(f"{block.id}_{i:02d}", *p.world_to_camera()) for i, p in enumerate(block.poses)]
+    elif isinstance(block, cfg.LinearBlock):
+        R, C = block.start.world_to_camera()
+        d = np.asarray(block.direction, float) if block.direction is not None else R[0]
+        d = d / np.linalg.norm(d)
+        out = [cam(f"{block.id}_{i:02d}", R, C + i * block.step * d) for i in range(block.count)]
+    elif isinstance(block, cfg.TripletBlock):
+        R, C = block.center.world_to_camera()
+        b_h, b_v = block.baselines
+        centres = {"left": C - b_h * R[0], "center": C, "top": C - b_v * R[1]}  # y is image-down
+        up = block.center.up if block.center.up is not None else (0.0, 0.0, 1.0)
+        for name, Ci in centres.items():
+            Ri = _look_at(Ci, block.center.look_at, up) if block.convergent else R
+            out.append(cam(f"{block.id}_{name}", Ri, Ci))
+    elif isinstance(block, cfg.TurntableBlock):
+        R, C = block.camera.world_to_camera()
+        a = np.asarray(block.axis_point, float)
+        for k in range(block.steps):
+            Q = _rotation(block.axis, k * block.step_deg)  # the objects' rotation at step k
+            out.append(cam(f"{block.id}_{k:02d}", R @ Q, a + Q.T @ (C - a)))
+    elif isinstance(block, cfg.PhotometricBlock):
+        out = [cam(f"{block.id}_cam", *block.pose.world_to_camera())]
+    elif isinstance(block, cfg.FocusSequenceBlock):
+        from generator.cameras.camera import ThinLens
+
+        R, C = block.pose.world_to_camera()
+        for k, focus in enumerate(focus_distances(block)):
+            lens = ThinLens(block.focal_mm, block.f_number, float(focus), block.pixel_pitch_um)
+            Kk = K.copy()
+            if block.breathing:  # the principal distance follows the focus: v = f·s/(s − f)
+                # the block's K is the lens focused at infinity (principal distance f); scaling it by
+                # v/f keeps a preview (--resolution-scale) consistent with the full sensor
+                Kk[0, 0] *= lens.image_distance / (block.focal_mm * 1e-3)
+                Kk[1, 1] *= lens.image_distance / (block.focal_mm * 1e-3)
+            cid = f"{block.id}_{k:02d}"
+            out.append((cid, PinholeCamera(cid, intr.width, intr.height, Kk, R, C, lens, dist)))
+        if block.all_in_focus:
+            out.append(cam(f"{block.id}_aif", R, C))
+    elif isinstance(block, cfg.BaselineSweepBlock):
+        base = PinholeCamera(f"{block.id}_base", intr.width, intr.height, K, *block.base.world_to_camera())
+        partners = networks.baseline_sweep(base, sweep_target(block), baselines=block.baselines,
+                                           angles_deg=block.angles_deg, axis=block.axis, path=block.path,
+                                           prefix=f"{block.id}_b")
+        out = [(base.id, base)] + [(c.id, c) for c in partners]
+    return dict(out)
+
+
+def focus_distances(block: cfg.FocusSequenceBlock) -> np.ndarray:
+    """(count,) focus distances (camera z, metres), near to far, evenly in depth or in diopters."""
+    if block.spacing == "diopters":
+        return 1.0 / np.linspace(1.0 / block.near, 1.0 / block.far, block.count)
+    return np.linspace(block.near, block.far, block.count)
+
+
+def sweep_target(block) -> np.ndarray:
+    """The point a sweep's pair geometry refers to."""
+    if getattr(block, "target", None) is not None:
+        return np.asarray(block.target, dtype=float)
+    return np.asarray(block.base.look_at, dtype=float)
+
+
+def panorama_plan(block: cfg.PanoramaBlock):
+    from generator.cameras import networks
+
+    return networks.panorama_steps(block.sigma_z, block.focal_mm, block.pixel_pitch_um, block.step,
+                                   block.object_width, block.rings, center=block.center,
+                                   object_height=block.object_height, resolution=tuple(block.resolution),
+                                   sigma_d_px=block.sigma_d_px, prefix=f"{block.id}_")
+
+
+def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
+           ) -> tuple[dict[str, PinholeCamera], dict[str, PinholeCamera], list[Shot]]:
+    """Cameras by id, projectors by id (calibrated like cameras) and the shots, in a stable order.
+
+    ``frames_of(projector_id, pattern)`` lists a pattern's frames; required when a projector is on.
+    """
+    cameras = {c.id: PinholeCamera.from_config(c) for c in scene.cameras}
+    projectors = {p.id: PinholeCamera.from_config(p) for p in scene.projectors}
+    all_lights = tuple(light.id for light in scene.lights)
+    ambient = tuple(light.id for light in scene.lights if isinstance(light, cfg.AmbientLight))
+    shots: list[Shot] = []
+
+    def frames(pid: str, pattern: str) -> Sequence[Frame]:
+        if frames_of is None:
+            raise UserError("projector patterns need a pattern loader")  # a caller bug, not user input
+        return frames_of(pid, pattern)
+
+    def add(cam_ids, groups, block: str, default_lights, default_projector, objects=None) -> None:
+        if groups is None:
+            for cid in cam_ids:
+                if default_projector is None:
+                    shots.append(Shot(id=cid, camera=cid, block=block, lights=default_lights, objects=objects))
+                    continue
+                fs = frames(default_projector.id, default_projector.pattern)
+                for f in fs:
+                    shots.append(Shot(id=cid if len(fs) == 1 else f"{cid}__{f.id}", camera=cid, block=block,
+                                      lights=default_lights, projector=default_projector.id,
+                                      pattern=default_projector.pattern, frame=f, objects=objects))
+            return
+        for group in groups:
+            lights = default_lights if group.lights is None else tuple(group.lights)
+            for cid in group.cameras or cam_ids:
+                if group.projector is None:
+                    shots.append(Shot(id=f"{cid}__{group.id}", camera=cid, block=block if block != "cameras"
+                                      else group.id, lights=lights, objects=objects))
+                    continue
+                projector = next(p for p in scene.projectors if p.id == group.projector)
+                for pattern in group.patterns or (group.pattern or projector.pattern,):
+                    for f in frames(projector.id, pattern):
+                        shots.append(Shot(id=f"{cid}__{f.id}", camera=cid, block=block if block != "cameras"
+                                          else group.id, lights=lights, projector=projector.id, pattern=pattern,
+                                          frame=f, objects=objects))
+
+    first_projector = scene.projectors[0] if scene.projectors else None
+    add(tuple(cameras), scene.shots, "cameras", all_lights, first_projector)
+    for b, block in enumerate(scene.acquisition):
+        new = block_cameras(block)
+        for cid in new:
+            if cid in cameras:
+                raise UserError(f"camera id {cid!r} of block {block.id!r} is already taken", path=f"acquisition[{b}]")
+        cameras.update(new)
+        if isinstance(block, cfg.PhotometricBlock):
+            (cid,) = new
+            point = block.lights or tuple(light.id for light in scene.lights if isinstance(light, cfg.PointLight))
+            for lid in point:
+                shots.append(Shot(id=f"{cid}__{lid}", camera=cid, block=block.id, lights=(lid, *block.ambient)))
+        elif isinstance(block, cfg.TurntableBlock):
+            projector = first_projector if block.projector_follows else None
+            objects = tuple(block.objects) if block.objects is not None else None
+            add(tuple(new), block.shots, block.id, ambient, projector, objects)
+        else:
+            add(tuple(new), block.shots, block.id, all_lights, first_projector)
+    seen: dict[str, Shot] = {}
+    for s in shots:
+        if not _SAFE_ID.match(s.id):  # shot ids become file names: images/<id>.exr
+            raise UserError(f"shot id {s.id!r} (from pattern {s.pattern!r}) is not a safe file name: use letters, "
+                            "digits, '_', '-', '.' in pattern and image file names", path="shots")
+        if s.id in seen:
+            raise UserError(f"two shots get the id {s.id!r} (groups {seen[s.id].block!r} and {s.block!r}): "
+                            "give the groups different patterns or cameras", path="shots")
+        seen[s.id] = s
+    return cameras, projectors, shots
+
+
+def render_units(shots: Sequence[Shot], packable: Callable[[Shot], bool], pack: bool = True) -> list[tuple[Shot, ...]]:
+    """Group shots into render units: up to three consecutive monochrome projector frames of the
+    same camera and condition (frames of a sequence, or different textures of one shot group)
+    share one RGB render (one frame per channel).
+
+    Light transport does not mix colour channels, and path sampling does not depend on the
+    emitted colour, so for a grey scene a packed channel equals the frame rendered alone with
+    the same seed (../shared/MITSUBA.md; tests/test_packing.py checks it bit for bit). The seed
+    of a unit is its first shot's, whether or not ``pack`` is on, so packing changes no pixel.
+    """
+    units: list[list[Shot]] = []
+    for shot in shots:
+        last = units[-1] if units else None
+        if (last is not None and len(last) < 3 and packable(shot) and packable(last[0])
+                and (last[0].camera, last[0].condition, last[0].block) == (shot.camera, shot.condition, shot.block)
+                and _same_sequence_or_textures(last[0], shot)):
+            last.append(shot)
+        else:
+            units.append([shot])
+    if not pack:
+        return [(s,) for unit in units for s in unit]
+    return [tuple(u) for u in units]
+
+
+def _same_sequence_or_textures(a: Shot, b: Shot) -> bool:
+    """Frames of one sequence pack together, single textures pack together; never a mix (a
+    sequence keeps one exposure, set by its own first frame)."""
+    if a.pattern == b.pattern:
+        return True
+    return bool(a.frame and b.frame and a.frame.sequence_length == 1 and b.frame.sequence_length == 1)
+
+
+def unit_seeds(shots: Sequence[Shot], packable: Callable[[Shot], bool], base_seed: int) -> dict[str, int]:
+    """Seed of every shot: its packing unit's first shot's seed (see render_units)."""
+    return {s.id: unit[0].seed(base_seed) for unit in render_units(shots, packable, pack=True) for s in unit}

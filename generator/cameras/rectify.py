@@ -1,0 +1,789 @@
+"""Rectification of a camera pair to the stereo normal case, and its ground truth (numpy/OpenCV only).
+
+Conventions (docs/conventions.md): camera frame x right, y down, z forward; OpenCV pixels,
+(0, 0) the centre of the top-left pixel; ``x ~ K R [I | -C] X`` with ``R`` world→camera.
+
+Construction (Fusiello, Trucco & Verri 2000, "A compact algorithm for rectification of stereo
+pairs", MVA 12:16–22): both rectified cameras keep their centres and share one rotation
+``R_rect`` and one focal length ``f``:
+
+- horizontal pair: the new x axis is the baseline, from the left centre to the right one; the
+  new z axis is the mean of the two old optical axes made orthogonal to x; y = z × x;
+- vertical pair: the new y axis is the baseline, from the top centre to the bottom one (image y
+  points down); z as above, orthogonal to y; x = y × z.
+
+The baseline is oriented along the mean of the old image x (or y) axes, so the rectified
+images are neither mirrored nor turned upside down. That fixes which camera is **cam0** — the
+*left* (horizontal) or *top* (vertical) one — and **cam1** — the *right* or *bottom* one — and
+with it the sign of the disparity (Middlebury 2014):
+
+- horizontal: ``d = x0 − x1`` (columns, pixels), rows equal;
+- vertical:   ``d = y0 − y1`` (rows, pixels), columns equal.
+
+A point at depth ``Z`` (camera z, the same in both rectified cameras since they share R) then
+has ``d = f·B/Z − doffs`` with ``doffs = c1 − c0`` the difference of the principal points
+along the baseline (cx for horizontal, cy for vertical), i.e. ``Z = f·B/(d + doffs)`` as in
+Middlebury's calib.txt. Proof (horizontal; vertical with x → y): in the common rectified frame
+cam1's centre is cam0's plus ``B·e_x``, so ``x0 = f·X/Z + cx0`` and ``x1 = f·(X − B)/Z + cx1``,
+``x0 − x1 = f·B/Z + cx0 − cx1``.
+
+The homography of camera i maps its original OpenCV pixel coordinates to rectified ones,
+``x_rect ~ H_i·x_orig`` with ``H_i = K_rect_i·R_rect·R_i^T·K_i^-1`` (a pure rotation about the
+centre, so no parallax; Hartley & Zisserman, 2nd ed., eq. 8.8 / result 8.13). OpenCV's
+``warpPerspective`` uses the same pixel-centre convention (integers are pixel centres), so H
+is given to it unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import cv2
+import numpy as np
+
+from generator.cameras.camera import PinholeCamera
+
+Axis = Literal["horizontal", "vertical"]
+AXES: tuple[str, ...] = ("horizontal", "vertical")
+
+# Largest angle, degrees, between the baseline and the mean image axis that `axis` names:
+# beyond it the pair is much closer to the other kind (say, a "horizontal" pair stacked
+# vertically) and the rectified images would be turned by more than this.
+MAX_AXIS_ANGLE_DEG = 60.0
+
+
+def _axis_index(axis: str) -> int:
+    if axis not in AXES:
+        raise ValueError(f"axis must be one of {list(AXES)}, got {axis!r}")
+    return AXES.index(axis)
+
+
+@dataclass(frozen=True, eq=False)
+class RectifiedPair:
+    """Two rectified cameras and how they relate to the originals.
+
+    Attributes
+    ----------
+    axis : "horizontal" | "vertical"
+        Along which image axis the baseline runs (disparity along x or along y).
+    name : str
+        The pair's name, used in the rectified cameras' ids ``<original id>_rect_<name>``.
+    first, second : PinholeCamera
+        The rectified versions of the ``first`` and ``second`` cameras given to
+        :func:`rectify_pair`: same centres C, common rotation ``R`` (world→camera), the same
+        focal length; their K differ only in the principal point coordinate along the baseline
+        (cx for horizontal, cy for vertical).
+    H1, H2 : (3, 3) float64
+        Homographies original pixels → rectified pixels (OpenCV pixels, homogeneous,
+        normalised so that ``H[2, 2] == 1``) of ``first`` and ``second``.
+    baseline : float
+        |C2 − C1|, metres.
+    first_is_cam0 : bool
+        True when ``first`` is the left (horizontal) or top (vertical) camera, cam0.
+    rotation1, rotation2 : (3, 3) float64
+        ``R_rect·R_i^T``: original camera frame → rectified camera frame of ``first`` and
+        ``second`` (OpenCV's R1/R2; ``H_i = K_rect_i·rotation_i·K_i^-1``).
+    """
+
+    axis: Axis
+    name: str
+    first: PinholeCamera
+    second: PinholeCamera
+    H1: np.ndarray
+    H2: np.ndarray
+    baseline: float
+    first_is_cam0: bool
+    rotation1: np.ndarray
+    rotation2: np.ndarray
+
+    # -- which one is which ------------------------------------------------------------------
+    @property
+    def cam0(self) -> PinholeCamera:
+        """The left (horizontal) or top (vertical) rectified camera; Middlebury's cam0/im0."""
+        return self.first if self.first_is_cam0 else self.second
+
+    @property
+    def cam1(self) -> PinholeCamera:
+        """The right (horizontal) or bottom (vertical) rectified camera; Middlebury's cam1/im1."""
+        return self.second if self.first_is_cam0 else self.first
+
+    @property
+    def H_cam0(self) -> np.ndarray:
+        """(3, 3) float64 homography original → rectified pixels of cam0."""
+        return self.H1 if self.first_is_cam0 else self.H2
+
+    @property
+    def H_cam1(self) -> np.ndarray:
+        """(3, 3) float64 homography original → rectified pixels of cam1."""
+        return self.H2 if self.first_is_cam0 else self.H1
+
+    def _named(self, axis: str, cam: PinholeCamera, role: str) -> PinholeCamera:
+        if self.axis != axis:
+            raise AttributeError(f"a {self.axis} pair has no {role} camera; use cam0/cam1")
+        return cam
+
+    @property
+    def left(self) -> PinholeCamera:
+        return self._named("horizontal", self.cam0, "left")
+
+    @property
+    def right(self) -> PinholeCamera:
+        return self._named("horizontal", self.cam1, "right")
+
+    @property
+    def top(self) -> PinholeCamera:
+        return self._named("vertical", self.cam0, "top")
+
+    @property
+    def bottom(self) -> PinholeCamera:
+        return self._named("vertical", self.cam1, "bottom")
+
+    # -- geometry ------------------------------------------------------------------------------
+    @property
+    def R(self) -> np.ndarray:
+        """(3, 3) float64 world→camera rotation shared by both rectified cameras."""
+        return self.first.R
+
+    @property
+    def focal(self) -> float:
+        """Common focal length f of the rectified cameras, pixels."""
+        return float(self.first.K[0, 0])
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) of both rectified images, pixels."""
+        return self.first.width, self.first.height
+
+    @property
+    def doffs(self) -> float:
+        """Middlebury doffs, pixels: ``cx1 − cx0`` (horizontal) or ``cy1 − cy0`` (vertical)."""
+        i = _axis_index(self.axis)  # K[0, 2] for horizontal, K[1, 2] for vertical
+        return float(self.cam1.K[i, 2] - self.cam0.K[i, 2])
+
+    @property
+    def zero_disparity_depth(self) -> float:
+        """Depth Z (metres) at which d = 0, ``f·B/doffs``; +inf when doffs ≤ 0 (d > 0 for every Z)."""
+        return self.focal * self.baseline / self.doffs if self.doffs > 0 else float("inf")
+
+    def depth_to_disparity(self, depth: np.ndarray) -> np.ndarray:
+        """:func:`disparity_from_depth` for this pair: (H, W) float32 disparity of either camera's depth."""
+        return disparity_from_depth(depth, self.cam0.K, self.baseline, self.doffs, axis=self.axis)
+
+    def opencv(self) -> dict[str, np.ndarray]:
+        """The pair in ``cv2.stereoRectify``'s terms, cam0 as OpenCV's camera 1.
+
+        Returns
+        -------
+        dict
+            ``R1``, ``R2`` : (3, 3) rotations original camera frame → rectified camera frame;
+            ``P1``, ``P2`` : (3, 4) projections of points given in cam0's rectified frame
+            (metres), ``P2 = K1_rect [I | −B·e]`` with e the baseline axis, so for a
+            horizontal pair ``P2[0, 3] = Tx·f`` with ``Tx = −B``;
+            ``Q`` : (4, 4) horizontal pairs only: ``[x0, y, d, 1] → [X, Y, Z, W]`` with the
+            point ``(X, Y, Z)/W`` in cam0's rectified frame (OpenCV's Q with
+            ``cx1 − cx2 = −doffs``).
+        """
+        a = _axis_index(self.axis)
+        out = {}
+        rotations = (self.rotation1, self.rotation2) if self.first_is_cam0 else (self.rotation2, self.rotation1)
+        for k, (rect, rot) in enumerate(((self.cam0, rotations[0]), (self.cam1, rotations[1])), start=1):
+            out[f"R{k}"] = rot
+            t = np.zeros(3)
+            if k == 2:
+                t[a] = -self.baseline
+            out[f"P{k}"] = rect.K @ np.hstack([np.eye(3), t[:, None]])
+        if self.axis == "horizontal":
+            f, cx0, cy = self.focal, float(self.cam0.K[0, 2]), float(self.cam0.K[1, 2])
+            Tx = -self.baseline
+            # OpenCV calib3d docs: Q = [[1,0,0,-cx1],[0,1,0,-cy],[0,0,0,f],[0,0,-1/Tx,(cx1-cx2)/Tx]].
+            out["Q"] = np.array([[1.0, 0, 0, -cx0], [0, 1, 0, -cy], [0, 0, 0, f],
+                                 [0, 0, -1.0 / Tx, -self.doffs / Tx]])
+        return out
+
+    def to_json(self) -> dict:
+        """Plain data describing the pair (for ``rectified/<name>.json`` next to the camera files)."""
+        return {
+            "name": self.name,
+            "axis": self.axis,
+            "cam0": self.cam0.id,
+            "cam1": self.cam1.id,
+            "first": self.first.id,
+            "second": self.second.id,
+            "H": {self.first.id: (self.H1 + 0.0).tolist(), self.second.id: (self.H2 + 0.0).tolist()},
+            "baseline": self.baseline,
+            "focal": self.focal,
+            "doffs": self.doffs,
+            "width": self.size[0],
+            "height": self.size[1],
+            "conventions": {
+                "cam0": "left (horizontal) or top (vertical)",
+                "disparity": ("d = x0 - x1 (columns, rows equal)" if self.axis == "horizontal"
+                              else "d = y0 - y1 (rows, columns equal)") + ", pixels, positive in front",
+                "depth": "Z = focal * baseline / (d + doffs), metres",
+                "doffs": "cx1 - cx0" if self.axis == "horizontal" else "cy1 - cy0",
+                "H": "x_rect ~ H x_original, OpenCV pixels ((0, 0) = centre of the top-left pixel)",
+            },
+        }
+
+
+def _normalised_corners(cam: PinholeCamera, R_rect: np.ndarray) -> np.ndarray:
+    """(4, 2) float64: the original image's outer corners (TL, TR, BR, BL, at ±0.5 px beyond the
+    corner pixel centres) seen through the rectified rotation, as ``(X/Z, Y/Z)`` (f = 1, no offset)."""
+    W, H = cam.width, cam.height
+    px = np.array([[-0.5, -0.5, 1.0], [W - 0.5, -0.5, 1.0], [W - 0.5, H - 0.5, 1.0], [-0.5, H - 0.5, 1.0]])
+    # pixel → original camera ray (K^-1) → world (R^T) → rectified camera (R_rect); row-vector form.
+    rays = px @ np.linalg.inv(cam.K).T @ cam.R @ R_rect.T
+    if np.any(rays[:, 2] <= 1e-9):
+        raise ValueError(f"camera {cam.id!r}: its image reaches behind the rectified image plane "
+                         "(the cameras look too far apart to rectify)")
+    return rays[:, :2] / rays[:, 2:3]
+
+
+def _boxes(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outer and inner axis-aligned boxes ``[[xmin, xmax], [ymin, ymax]]`` of a warped image.
+
+    ``q`` (4, 2): corners TL, TR, BR, BL of a convex quadrilateral (a homography keeps lines
+    straight, so the corners bound it). The outer box is its bounding box; the inner one
+    ``[max(TL.x, BL.x), min(TR.x, BR.x)] × [max(TL.y, TR.y), min(BL.y, BR.y)]`` lies inside it
+    (every edge's coordinate across the edge stays between its end points' values).
+    """
+    TL, TR, BR, BL = q
+    outer = np.array([[q[:, 0].min(), q[:, 0].max()], [q[:, 1].min(), q[:, 1].max()]])
+    inner = np.array([[max(TL[0], BL[0]), min(TR[0], BR[0])], [max(TL[1], TR[1]), min(BL[1], BR[1])]])
+    return outer, inner
+
+
+def rectify_pair(first: PinholeCamera, second: PinholeCamera, axis: Axis = "horizontal",
+                 alpha: float | None = None, *, name: str | None = None, max_depth: float | None = None,
+                 size: tuple[int, int] | None = None) -> RectifiedPair:
+    """Rectify two pinhole cameras to the stereo normal case (Fusiello et al. 2000).
+
+    Parameters
+    ----------
+    first, second : PinholeCamera
+        The original cameras (any K, including off-centre principal points and fx ≠ fy; no
+        distortion). Their order does not matter: the result says which one is left/top.
+    axis : "horizontal" | "vertical"
+        "horizontal": equal rows, disparity along x, cam0 the left camera;
+        "vertical": equal columns, disparity along y, cam0 the top camera. The baseline must
+        lie within 60° of the cameras' mean image x (resp. y) axis.
+    alpha : float in [0, 1] or None
+        What the rectified images, which keep the originals' size, show. Every original image
+        warps to a quadrilateral; its "outer" box is the bounding box, its "inner" box an
+        axis-aligned rectangle inside it. Along the baseline each camera uses its own boxes;
+        across it (rows for horizontal) both share one: the union of the outer boxes and the
+        intersection of the inner boxes. As in ``cv2.stereoRectify``:
+
+        - ``alpha = 0``: f is chosen so that the window fits inside the inner boxes — every
+          rectified pixel shows its own original image (no invalid border);
+        - ``alpha = 1``: f is chosen so that the window contains the outer boxes — every
+          original pixel is kept (invalid borders);
+        - between: f and the window centres are interpolated linearly.
+        - ``None`` (default): the focal length is the mean of fx and fy of both originals (the
+          pixel scale is kept) and each window is centred on its outer box (the union).
+    name : str, optional
+        The pair's name; rectified ids are ``<original id>_rect_<name>``. Default
+        ``<first id>_<second id>``.
+    max_depth : float, optional
+        Largest depth of interest, metres. Without it each window is centred on its own warped
+        image, so d = 0 near where the optical axes converge and d < 0 behind. With it, when
+        needed, both principal points along the baseline move (by half the amount each, in
+        opposite directions) until ``doffs = f·B/max_depth``, so that ``d = f·B/Z − doffs > 0``
+        for every ``Z < max_depth``.
+    size : (width, height), optional
+        Size of both rectified images, pixels; default the first camera's.
+
+    Returns
+    -------
+    RectifiedPair
+        Rectified cameras (centres unchanged, common R and f, K differing only in the
+        principal point along the baseline), homographies H1/H2 (original → rectified OpenCV
+        pixels), the baseline (metres) and which camera is cam0 (left/top).
+    """
+    a = _axis_index(axis)  # 0: baseline along x, 1: along y
+    c = 1 - a  # the other image axis, shared by both rectified cameras
+    C1, C2 = np.asarray(first.C, float), np.asarray(second.C, float)
+    B = float(np.linalg.norm(C2 - C1))
+    if not B > 0:
+        raise ValueError(f"cameras {first.id!r} and {second.id!r} share their centre: no baseline to rectify")
+    e = (C2 - C1) / B
+    # Orient the baseline along the mean of the old image x (y) axes: cam0 is then on the
+    # negative side (left, or top since image y points down), so d = x0 − x1 > 0 in front.
+    mean_axis = first.R[a] + second.R[a]
+    cos = float(e @ mean_axis) / max(float(np.linalg.norm(mean_axis)), 1e-300)
+    if abs(cos) < np.cos(np.radians(MAX_AXIS_ANGLE_DEG)):
+        other = AXES[c]
+        raise ValueError(f"cameras {first.id!r}, {second.id!r}: the baseline is "
+                         f"{np.degrees(np.arccos(min(abs(cos), 1.0))):.1f}° from the image's "
+                         f"{'xy'[a]} axis; is this a {other} pair?")
+    first_is_cam0 = cos > 0
+    if not first_is_cam0:
+        e = -e
+    # New z: the mean old optical axis, orthogonalised against the baseline. Fusiello et al.
+    # take y = k × x with k the first camera's old z, then z = x × y = k − (k·x)·x; k = the
+    # mean of both old axes treats the two cameras alike.
+    z = first.R[2] + second.R[2]
+    z = z - (z @ e) * e
+    if np.linalg.norm(z) < 1e-6:
+        raise ValueError(f"cameras {first.id!r}, {second.id!r}: the baseline runs along the viewing direction")
+    z /= np.linalg.norm(z)
+    if a == 0:
+        x_axis = e
+        y_axis = np.cross(z, x_axis)  # right-handed: x × y = z
+    else:
+        y_axis = e
+        x_axis = np.cross(y_axis, z)
+    R_rect = np.stack([x_axis, y_axis, z])
+
+    width, height = size if size is not None else (first.width, first.height)
+    extent = (float(width), float(height))  # window extent in pixels, edges at −0.5 and W − 0.5
+    outer1, inner1 = _boxes(_normalised_corners(first, R_rect))
+    outer2, inner2 = _boxes(_normalised_corners(second, R_rect))
+    # Along the baseline: each camera's own boxes; across: union of outers, intersection of inners.
+    along_out = [outer1[a], outer2[a]]
+    along_in = [inner1[a], inner2[a]]
+    across_out = np.array([min(outer1[c, 0], outer2[c, 0]), max(outer1[c, 1], outer2[c, 1])])
+    across_in = np.array([max(inner1[c, 0], inner2[c, 0]), min(inner1[c, 1], inner2[c, 1])])
+
+    def centre(box):
+        return 0.5 * (box[0] + box[1])
+
+    if alpha is None:
+        f = float(np.mean([first.K[0, 0], first.K[1, 1], second.K[0, 0], second.K[1, 1]]))
+        m_along = [centre(b) for b in along_out]
+        m_across = centre(across_out)
+    else:
+        alpha = float(alpha)
+        if not 0.0 <= alpha <= 1.0:
+            raise ValueError(f"alpha must be in [0, 1] or None, got {alpha}")
+        widths_in = [b[1] - b[0] for b in along_in] + [across_in[1] - across_in[0]]
+        if min(widths_in) <= 0:
+            raise ValueError(f"cameras {first.id!r}, {second.id!r}: the warped images have no common "
+                             f"{'rows' if a == 0 else 'columns'}; nothing to rectify")
+        widths_out = [b[1] - b[0] for b in along_out] + [across_out[1] - across_out[0]]
+        extents = [extent[a], extent[a], extent[c]]
+        f_fill = max(n / w for n, w in zip(extents, widths_in))  # window inside every inner box
+        f_fit = min(n / w for n, w in zip(extents, widths_out))  # window around every outer box
+        f = (1 - alpha) * f_fill + alpha * f_fit
+        m_along = [(1 - alpha) * centre(bi) + alpha * centre(bo) for bi, bo in zip(along_in, along_out)]
+        m_across = (1 - alpha) * centre(across_in) + alpha * centre(across_out)
+
+    # Principal point: the box centre (normalised m) lands on the window centre (n − 1)/2, since
+    # pixel = f·m + p for a rectified camera.
+    p_along = [(extent[a] - 1) / 2 - f * m for m in m_along]  # first, second
+    p_across = (extent[c] - 1) / 2 - f * m_across
+    p0, p1 = (p_along[0], p_along[1]) if first_is_cam0 else (p_along[1], p_along[0])
+    if max_depth is not None:
+        if not max_depth > 0:
+            raise ValueError(f"max_depth must be > 0 metres, got {max_depth}")
+        limit = f * B / max_depth  # d = f·B/Z − doffs ≥ 0 for Z ≤ max_depth iff doffs ≤ f·B/max_depth
+        excess = (p1 - p0) - limit
+        if excess > 0:
+            p0, p1 = p0 + excess / 2, p1 - excess / 2
+    p_first, p_second = (p0, p1) if first_is_cam0 else (p1, p0)
+
+    pair_name = name if name is not None else f"{first.id}_{second.id}"
+    cams, Hs, rots = [], [], []
+    for cam, p in ((first, p_first), (second, p_second)):
+        K = np.array([[f, 0.0, 0.0], [0.0, f, 0.0], [0.0, 0.0, 1.0]])
+        K[a, 2], K[c, 2] = p, p_across
+        R_orig_to_rect = R_rect @ cam.R.T
+        H = K @ R_orig_to_rect @ np.linalg.inv(cam.K)  # x_rect ~ K_rect·R_rect·R^T·K^-1·x_orig
+        if abs(H[2, 2]) > 1e-12:
+            H = H / H[2, 2]
+        cams.append(PinholeCamera(f"{cam.id}_rect_{pair_name}", int(width), int(height), K, R_rect.copy(),
+                                  np.asarray(cam.C, float).copy()))
+        Hs.append(H)
+        rots.append(R_orig_to_rect)
+    return RectifiedPair(axis, pair_name, cams[0], cams[1], Hs[0], Hs[1], B, bool(first_is_cam0), rots[0], rots[1])
+
+
+# -- images -------------------------------------------------------------------------------------
+
+INTERPOLATIONS: dict[str, int] = {
+    "nearest": cv2.INTER_NEAREST,
+    "linear": cv2.INTER_LINEAR,
+    "cubic": cv2.INTER_CUBIC,
+    "lanczos4": cv2.INTER_LANCZOS4,
+}
+_CV_DTYPES = (np.uint8, np.uint16, np.int16, np.float32, np.float64)
+
+
+def warp_image(image: np.ndarray, H: np.ndarray, size: tuple[int, int], interpolation: str = "linear",
+               border_value: float = 0.0) -> np.ndarray:
+    """Resample an original image into the rectified frame: ``out(x) = image(H^-1·x)``.
+
+    OpenCV's integer coordinates are pixel centres, as ours are, so ``H`` (original →
+    rectified OpenCV pixels, from :func:`rectify_pair`) goes to ``cv2.warpPerspective``
+    unchanged. Note that OpenCV's bilinear/bicubic resampling quantises the source position to
+    1/32 px (``INTER_BITS = 5``): values land within 1/64 px of where H says. Its "cubic" is
+    Keys' kernel with a = −0.75, which does not reproduce a linear ramp (shifts of up to about
+    0.04 of the ramp's step at fractional positions): prefer "linear" where sub-pixel geometry
+    matters.
+
+    Parameters
+    ----------
+    image : (h, w) or (h, w, C) array
+        uint8, uint16, int16, float32, float64 natively; bool and other integer types go
+        through float64 and come back in their own type (use "nearest" for labels and masks).
+    H : (3, 3) float64
+        Homography original → rectified pixels.
+    size : (width, height)
+        Size of the rectified image, pixels.
+    interpolation : "nearest" | "linear" | "cubic" | "lanczos4"
+    border_value : float
+        Value of rectified pixels whose source point ``H^-1·x`` lies outside the original image
+        area ``[−0.5, w − 0.5] × [−0.5, h − 0.5]`` (e.g. ``np.nan`` for float images); inside
+        it, within half a pixel of the outer pixel centres, the edge pixels are held.
+
+    Returns
+    -------
+    (height, width[, C]) array, the input's dtype.
+    """
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError(f"interpolation must be one of {list(INTERPOLATIONS)}, got {interpolation!r}")
+    img = np.asarray(image)
+    if img.ndim not in (2, 3):
+        raise ValueError(f"image must be (h, w) or (h, w, C), got shape {img.shape}")
+    dtype = img.dtype
+    work = img if dtype.type in _CV_DTYPES else img.astype(np.float64)
+    w, h = int(size[0]), int(size[1])
+    flags = INTERPOLATIONS[interpolation]
+    H = np.asarray(H, dtype=np.float64)
+
+    def warp(channels: np.ndarray) -> np.ndarray:
+        n = 1 if channels.ndim == 2 else channels.shape[2]
+        # Edge pixels replicated, so that a NaN border value cannot leak into valid pixels
+        # through zero interpolation weights; the outside is set afterwards, geometrically.
+        out = cv2.warpPerspective(np.ascontiguousarray(channels), H, (w, h), flags=flags,
+                                  borderMode=cv2.BORDER_REPLICATE)
+        return out.reshape(h, w, n) if channels.ndim == 3 else out
+
+    if work.ndim == 3:
+        # cv2 warps at most 4 channels at a time; (h, w, 1) must keep its channel axis.
+        out = np.concatenate([warp(work[:, :, i : i + 4]) for i in range(0, work.shape[2], 4)], axis=2)
+    else:
+        out = warp(work)
+    outside = ~valid_region(H, (img.shape[1], img.shape[0]), (w, h))
+    out[outside] = border_value
+    if out.dtype != dtype:
+        if dtype == np.bool_:
+            out = out >= 0.5
+        elif np.issubdtype(dtype, np.integer):
+            info = np.iinfo(dtype)
+            out = np.clip(np.rint(out), info.min, info.max).astype(dtype)
+        else:
+            out = out.astype(dtype)
+    return out
+
+
+def valid_region(H: np.ndarray, source_size: tuple[int, int], size: tuple[int, int]) -> np.ndarray:
+    """(height, width) bool: rectified pixels whose centre maps (by ``H^-1``) inside the original
+    image area ``[−0.5, w − 0.5] × [−0.5, h − 0.5]`` (``source_size = (w, h)``)."""
+    w, h = int(size[0]), int(size[1])
+    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
+    x = np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(np.asarray(H, float)).T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        us, vs = x[..., 0] / x[..., 2], x[..., 1] / x[..., 2]
+    sw, sh = source_size
+    return (x[..., 2] > 0) & (us >= -0.5) & (us <= sw - 0.5) & (vs >= -0.5) & (vs <= sh - 0.5)
+
+
+# -- ground truth on the rectified cameras --------------------------------------------------------
+
+def disparity_from_depth(depth: np.ndarray, K_rect: np.ndarray | float, baseline: float, doffs: float,
+                         axis: Axis = "horizontal") -> np.ndarray:
+    """Middlebury disparity of a rectified camera's ground-truth depth.
+
+    With both rectified cameras sharing R and f, a point at depth Z lies at
+    ``x0 − x1 = f·B/Z + (c0 − c1)`` (module docstring), so we store
+    ``d = f·B/Z − doffs`` with ``doffs = c1 − c0``, i.e. ``Z = f·B/(d + doffs)`` as
+    Middlebury's calib.txt says. The depth is the same in both rectified cameras, so this gives
+    cam0's map (disp0: pixel (u, v) of cam0 ↔ (u − d, v) of cam1, horizontal; (u, v − d)
+    vertical) from cam0's depth and cam1's (disp1: cam1 pixel (u, v) ↔ cam0 (u + d, v), or
+    (u, v + d)) from cam1's.
+
+    Parameters
+    ----------
+    depth : (H, W) float, metres, camera z of a rectified camera; +inf (or NaN, ≤ 0) where none
+    K_rect : (3, 3) float64 or float
+        The rectified camera's K (fx used for horizontal, fy for vertical), or f itself, pixels.
+    baseline : float, metres
+    doffs : float, pixels: ``cx1 − cx0`` (horizontal) or ``cy1 − cy0`` (vertical)
+    axis : "horizontal" | "vertical"
+
+    Returns
+    -------
+    (H, W) float32, pixels, d = x0 − x1 (horizontal) or y0 − y1 (vertical); +inf where no
+    surface (Middlebury PFM's "unknown").
+    """
+    a = _axis_index(axis)
+    f = float(K_rect) if np.ndim(K_rect) == 0 else float(np.asarray(K_rect)[a, a])
+    Z = np.asarray(depth, dtype=np.float64)
+    ok = np.isfinite(Z) & (Z > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.where(ok, f * baseline / Z - doffs, np.inf)
+    return d.astype(np.float32)
+
+
+def depth_from_disparity(disparity: np.ndarray, K_rect: np.ndarray | float, baseline: float, doffs: float,
+                         axis: Axis = "horizontal") -> np.ndarray:
+    """(H, W) float64 depth, metres: ``Z = f·B/(d + doffs)`` (Middlebury); +inf where d is not
+    finite or ``d + doffs ≤ 0``. Arguments as :func:`disparity_from_depth`."""
+    a = _axis_index(axis)
+    f = float(K_rect) if np.ndim(K_rect) == 0 else float(np.asarray(K_rect)[a, a])
+    dd = np.asarray(disparity, dtype=np.float64) + doffs
+    ok = np.isfinite(dd) & (dd > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ok, f * baseline / dd, np.inf)
+
+
+def _sample(image: np.ndarray, u: np.ndarray, v: np.ndarray, mode: str) -> np.ndarray:
+    """Sample ``image`` (H, W[, C]) at OpenCV pixel positions (u, v) (N,) — bilinear where all four
+    neighbouring centres are finite, else the nearest pixel. Positions must be inside
+    ``[−0.5, W − 0.5] × [−0.5, H − 0.5]``; beyond the outer centres the edge value is held."""
+    Hh, W = image.shape[:2]
+    un = np.clip(np.rint(u).astype(np.int64), 0, W - 1)
+    vn = np.clip(np.rint(v).astype(np.int64), 0, Hh - 1)
+    nearest = image[vn, un]
+    if mode == "nearest":
+        return nearest
+    uc, vc = np.clip(u, 0, W - 1), np.clip(v, 0, Hh - 1)
+    u0 = np.clip(np.floor(uc).astype(np.int64), 0, max(W - 2, 0))
+    v0 = np.clip(np.floor(vc).astype(np.int64), 0, max(Hh - 2, 0))
+    u1, v1 = np.minimum(u0 + 1, W - 1), np.minimum(v0 + 1, Hh - 1)
+    fu, fv = uc - u0, vc - v0
+    if image.ndim == 3:
+        fu, fv = fu[:, None], fv[:, None]
+    q00, q01, q10, q11 = image[v0, u0], image[v0, u1], image[v1, u0], image[v1, u1]
+    with np.errstate(invalid="ignore"):
+        bil = (1 - fv) * ((1 - fu) * q00 + fu * q01) + fv * ((1 - fu) * q10 + fu * q11)
+    finite = np.isfinite(q00) & np.isfinite(q01) & np.isfinite(q10) & np.isfinite(q11)
+    return np.where(finite, bil, nearest)
+
+
+def _sample_depth(D: np.ndarray, u: np.ndarray, v: np.ndarray, jump: float) -> np.ndarray:
+    """(N,) depth at (u, v): bilinear where the four neighbouring centres are finite and within
+    ``jump`` (relative) of each other, else the nearest pixel's."""
+    Hh, W = D.shape
+    uc, vc = np.clip(u, 0, W - 1), np.clip(v, 0, Hh - 1)
+    u0 = np.clip(np.floor(uc).astype(np.int64), 0, max(W - 2, 0))
+    v0 = np.clip(np.floor(vc).astype(np.int64), 0, max(Hh - 2, 0))
+    u1, v1 = np.minimum(u0 + 1, W - 1), np.minimum(v0 + 1, Hh - 1)
+    q = np.stack([D[v0, u0], D[v0, u1], D[v1, u0], D[v1, u1]], axis=1)
+    q = np.where(np.isfinite(q) & (q > 0), q, np.inf)
+    lo, hi = q.min(axis=1), q.max(axis=1)
+    fu, fv = uc - u0, vc - v0
+    with np.errstate(invalid="ignore"):
+        bil = (1 - fv) * ((1 - fu) * q[:, 0] + fu * q[:, 1]) + fv * ((1 - fu) * q[:, 2] + fu * q[:, 3])
+        smooth = np.isfinite(hi) & (hi <= lo * (1 + jump))
+    return np.where(smooth, bil, _sample(D, u, v, "nearest"))
+
+
+SAMPLINGS = ("bilinear", "nearest")
+
+
+def occlusion_mask(position: np.ndarray, camera: PinholeCamera, other: PinholeCamera, depth_other: np.ndarray,
+                   tol: float = 1e-3, sampling: str = "bilinear", jump: float = 0.05) -> np.ndarray:
+    """Pixels of ``camera`` whose ground-truth 3D point ``other`` does not see.
+
+    A point X is not seen when it projects outside ``other``'s image area (beyond the outer
+    pixel edges, or behind the camera), or when it is hidden: ``other``'s ground-truth depth
+    sampled at X's projection is smaller than X's own depth in ``other`` by more than
+    ``tol`` relative, ``depth_other(x) < z·(1 − tol)``. With ``sampling="bilinear"`` the depth
+    is interpolated between the four surrounding pixel centres where they all have a surface
+    and lie within ``jump`` (relative) of each other — exact on planes, so ``tol`` only covers
+    float32 round-off and curvature; across a discontinuity of ``other``'s depth (where
+    interpolating would invent a surface between the two) it is the nearest pixel's depth.
+    ``sampling="nearest"`` always takes the nearest pixel. A sampled +inf (no surface) counts
+    as seen. So the mask is exact except where the point lands within about a pixel of an
+    occluding contour of ``other`` (or of the occlusion boundary in ``camera``), and on
+    surfaces seen at grazing incidence by ``other`` (depth changing by more than ``jump`` per
+    pixel), where the nearest pixel's depth may call a seen point hidden.
+
+    Works for any two cameras (typically the rectified cam0/cam1 of a pair, either way round).
+
+    Parameters
+    ----------
+    position : (H, W, 3) float, metres, world frame; NaN where ``camera`` sees no surface
+    camera : PinholeCamera the ``position`` map belongs to (its size must match)
+    other : PinholeCamera
+    depth_other : (H', W') float, metres, camera z of ``other``; +inf where none
+    tol : float, relative depth tolerance (default 1e-3: 1 mm at 1 m)
+    sampling : "bilinear" | "nearest"
+    jump : float, relative depth spread of the four neighbours above which bilinear sampling
+        gives way to the nearest pixel (default 0.05: a 45° surface at f = 150 px already
+        changes depth by 1 % a pixel; mixing two surfaces closer than that only matters within
+        a pixel of their contour)
+
+    Returns
+    -------
+    (H, W) bool, True where the point exists and is not seen by ``other``; False where
+    ``camera`` sees no surface (no ground truth there, see :func:`nonocc_mask`).
+    """
+    if sampling not in SAMPLINGS:
+        raise ValueError(f"sampling must be one of {list(SAMPLINGS)}, got {sampling!r}")
+    P = np.asarray(position, dtype=np.float64)
+    if P.shape != (camera.height, camera.width, 3):
+        raise ValueError(f"position must be ({camera.height}, {camera.width}, 3) for camera {camera.id!r}, "
+                         f"got {P.shape}")
+    D = np.asarray(depth_other, dtype=np.float64)
+    if D.shape != (other.height, other.width):
+        raise ValueError(f"depth_other must be ({other.height}, {other.width}) for camera {other.id!r}, "
+                         f"got {D.shape}")
+    X = P.reshape(-1, 3)
+    has = np.isfinite(X).all(axis=1)
+    out = np.zeros(len(X), dtype=bool)
+    Xs = X[has]
+    z = other.world_to_camera(Xs)[:, 2]  # X's own depth in `other`
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = other.project(Xs)
+    u, v = uv[:, 0], uv[:, 1]
+    inside = (z > 0) & (u >= -0.5) & (u <= other.width - 0.5) & (v >= -0.5) & (v <= other.height - 0.5)
+    hidden = np.ones(len(Xs), dtype=bool)
+    if sampling == "nearest":
+        sampled = _sample(D, u[inside], v[inside], "nearest")
+    else:
+        sampled = _sample_depth(D, u[inside], v[inside], jump)
+    with np.errstate(invalid="ignore"):
+        hidden[inside] = sampled < z[inside] * (1 - tol)
+    out[np.flatnonzero(has)] = hidden
+    return out.reshape(camera.height, camera.width)
+
+
+def discontinuity_mask(depth: np.ndarray, threshold: float = 0.01, width: int = 2) -> np.ndarray:
+    """Depth-discontinuity band.
+
+    Two 4-neighbours a, b jump when exactly one of them has a surface, or when the step between
+    them is larger than ``threshold`` (relative) AND the local slope on neither side explains
+    it: inverse depth w = 1/Z is affine in the pixel coordinates on a plane, so the surface
+    continued linearly (in w) from the pixel before a predicts b, and from the pixel after b
+    predicts a; a real jump misses both predictions by more than ``threshold``·w. So a steep,
+    smooth surface (a slanted table seen at low resolution) is not marked, at any resolution.
+    Where a side has no further pixel, the raw step decides. Both pixels of every jump are
+    marked, then dilated by a (2·width + 1)² square (as the Middlebury 2001 masks, Scharstein &
+    Szeliski 2002).
+
+    Parameters
+    ----------
+    depth : (H, W) float, metres, camera z; +inf/NaN/≤ 0 where no surface
+    threshold : float, relative (default 0.01, i.e. 1 %)
+    width : int, dilation radius, pixels (default 2; 0: only the pixels at the jump)
+
+    Returns
+    -------
+    (H, W) bool
+    """
+    if width < 0:
+        raise ValueError(f"width must be ≥ 0 pixels, got {width}")
+    Z = np.asarray(depth, dtype=np.float64)
+    ok = np.isfinite(Z) & (Z > 0)
+    w = np.where(ok, 1.0 / np.where(ok, Z, 1.0), np.nan)
+    mark = np.zeros(Z.shape, dtype=bool)
+    for axis in (0, 1):
+        wt = np.moveaxis(w, axis, 0)
+        okt = np.moveaxis(ok, axis, 0)
+        m = np.moveaxis(mark, axis, 0)
+        a, b = wt[:-1], wt[1:]
+        step = np.abs(a - b) / np.minimum(a, b)
+        big = okt[:-1] & okt[1:] & (step > threshold)
+        # predictions of b from a's side and of a from b's side (NaN where unavailable)
+        pred_b = np.full_like(a, np.nan)
+        pred_b[1:] = 2 * wt[1:-1] - wt[:-2]
+        pred_a = np.full_like(a, np.nan)
+        pred_a[:-1] = 2 * wt[1:-1] - wt[2:]
+        with np.errstate(invalid="ignore"):
+            miss_b = ~(np.abs(b - pred_b) <= threshold * b)  # NaN prediction: no slope to explain it
+            miss_a = ~(np.abs(a - pred_a) <= threshold * a)
+        jump = (big & miss_a & miss_b) | (okt[:-1] != okt[1:])
+        m[:-1] |= jump
+        m[1:] |= jump
+    if width > 0:
+        kernel = np.ones((2 * width + 1, 2 * width + 1), np.uint8)
+        mark = cv2.dilate(mark.astype(np.uint8), kernel) > 0
+    return mark
+
+
+def nonocc_mask(disparity: np.ndarray, occluded: np.ndarray) -> np.ndarray:
+    """(H, W) uint8 Middlebury ``mask0nocc.png``: 255 non-occluded (evaluated), 128 occluded, 0 no
+    ground truth (non-finite disparity)."""
+    d = np.asarray(disparity)
+    out = np.zeros(d.shape, dtype=np.uint8)
+    has = np.isfinite(d)
+    out[has] = 255
+    out[has & np.asarray(occluded, dtype=bool)] = 128
+    return out
+
+
+def correspondence_errors(pair: RectifiedPair, position0: np.ndarray, disparity0: np.ndarray,
+                          position1: np.ndarray | None = None, valid: np.ndarray | None = None,
+                          jump: float = 0.05) -> dict[str, np.ndarray]:
+    """How well cam0's disparity ground truth agrees with the geometry (the issue's checks).
+
+    For each valid cam0 pixel x0 with 3D point X (``position0``) and disparity d, the partner is
+    x1 = x0 − d·e (e the baseline axis: (1, 0) horizontal, (0, 1) vertical).
+
+    Parameters
+    ----------
+    pair : RectifiedPair
+    position0 : (H, W, 3) float, metres, world; cam0's ground-truth points (NaN where none)
+    disparity0 : (H, W) float, pixels; cam0's disparity (+inf where none)
+    position1 : (H, W, 3) float, optional; cam1's ground-truth points
+    valid : (H, W) bool, optional; pixels to check (e.g. non-occluded, off discontinuities);
+        default where both position0 and disparity0 are finite
+
+    Returns
+    -------
+    dict of (H, W) float64 arrays, pixels, NaN where not checked:
+        ``across``: cam1 projection of X minus x0, across the baseline (rows for horizontal;
+        equal rows means 0);
+        ``along``: cam1 projection of X minus x1, along the baseline;
+        ``point`` (with ``position1``): distance in cam1 pixels between the projection of X and
+        that of cam1's ground-truth point interpolated bilinearly at x1 — NaN where x1 lies
+        outside the outer pixel centres, or the four cam1 pixels around it do not all have a
+        surface or straddle a depth discontinuity (cam1 depths more than ``jump`` apart,
+        relative), since interpolating there would mix two surfaces.
+    """
+    a = _axis_index(pair.axis)
+    c = 1 - a
+    cam1 = pair.cam1
+    P0 = np.asarray(position0, dtype=np.float64)
+    d = np.asarray(disparity0, dtype=np.float64)
+    Hh, W = d.shape
+    ok = np.isfinite(P0).all(axis=-1) & np.isfinite(d)
+    if valid is not None:
+        ok &= np.asarray(valid, dtype=bool)
+    v, u = np.mgrid[0:Hh, 0:W].astype(np.float64)
+    x0 = np.stack([u, v], axis=-1)[ok]  # (N, 2)
+    x1 = x0.copy()
+    x1[:, a] -= d[ok]
+    proj = cam1.project(P0[ok])
+    out = {}
+    for key, val in (("across", proj[:, c] - x0[:, c]), ("along", proj[:, a] - x1[:, a])):
+        m = np.full((Hh, W), np.nan)
+        m[ok] = val
+        out[key] = m
+    if position1 is not None:
+        P1 = np.asarray(position1, dtype=np.float64)
+        # between the outer pixel centres only: beyond them bilinear sampling would hold the edge value
+        inside = (x1[:, 0] >= 0) & (x1[:, 0] <= cam1.width - 1) & (x1[:, 1] >= 0) & (x1[:, 1] <= cam1.height - 1)
+        dist = np.full(len(x1), np.nan)
+        if inside.any():
+            uu, vv = x1[inside, 0], x1[inside, 1]
+            # bilinear only: the nearest-pixel fallback of _sample would hide a wrong partner
+            X1 = _sample(P1, uu, vv, "bilinear")
+            Wc, Hc = cam1.width, cam1.height
+            u0 = np.clip(np.floor(uu).astype(np.int64), 0, max(Wc - 2, 0))
+            v0 = np.clip(np.floor(vv).astype(np.int64), 0, max(Hc - 2, 0))
+            u1, v1 = np.minimum(u0 + 1, Wc - 1), np.minimum(v0 + 1, Hc - 1)
+            corners = np.stack([P1[v0, u0], P1[v0, u1], P1[v1, u0], P1[v1, u1]], axis=1)  # (n, 4, 3)
+            with np.errstate(invalid="ignore"):
+                z = (corners - cam1.C) @ cam1.R[2]  # their depths in cam1
+                smooth = np.isfinite(z).all(axis=1) & (z.max(axis=1) <= z.min(axis=1) * (1 + jump))
+                dd = np.linalg.norm(cam1.project(X1) - proj[inside], axis=1)
+            dist[np.flatnonzero(inside)] = np.where(smooth, dd, np.nan)
+        m = np.full((Hh, W), np.nan)
+        m[ok] = dist
+        out["point"] = m
+    return out

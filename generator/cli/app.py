@@ -1,0 +1,194 @@
+"""The ``plasterbench`` command: parses arguments and calls the pipeline, nothing more."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from generator import __version__
+from generator.errors import UserError
+
+EXIT_USER_ERROR = 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="plasterbench",
+        description="Synthetic shape-from-X benchmark generator (Mitsuba 3): render scenes with exact ground truth.",
+    )
+    p.add_argument("--version", action="version", version=f"plasterbench {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    r = sub.add_parser("render", help="render a scene into a dataset folder (default: scenes/benchmark.yaml)")
+    r.add_argument("scene", nargs="?", help="scene YAML file (default: scenes/benchmark.yaml)")
+    r.add_argument("--out", help="output folder (default: renders/<scene name>/)")
+    r.add_argument("--variant", default="auto", help="auto | cuda_ad_rgb | llvm_ad_rgb | scalar_rgb (default: auto)")
+    r.add_argument("--spp", type=int, help="samples per pixel (overrides render.spp)")
+    r.add_argument("--seed", type=int, help="sampler seed (overrides render.seed)")
+    r.add_argument("--resolution-scale", type=float, help="scale every camera's image size (e.g. 0.25 for a preview)")
+    r.add_argument("--preview", action="store_true",
+                   help="a quick look: --resolution-scale 0.25 and --spp 16 unless given; output renders/<name>-preview/")
+    r.add_argument("--no-report", action="store_true", help="skip writing DIR/report/index.html")
+    r.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local (default; Mitsuba uses every core) or dask: send the renders to a cluster")
+    r.add_argument("--scheduler", help="the Dask scheduler address for --executor dask, e.g. tcp://HOST:8786")
+    r.add_argument("--export", action="append", metavar="FORMAT",
+                   help="also export (colmap, mvsnet, middlebury, diligent, ply, opencv, all); repeatable")
+    r.add_argument("--force", action="store_true", help="re-render everything; overwrite another scene's dataset")
+    r.add_argument("--quiet", action="store_true", help="print only warnings and the dataset folder")
+
+    pl = sub.add_parser("plan", help="print the jobs a render would run, with the hash of each job's inputs")
+    pl.add_argument("scene", nargs="?", help="scene YAML file (default: scenes/benchmark.yaml)")
+    pl.add_argument("--spp", type=int)
+    pl.add_argument("--seed", type=int)
+    pl.add_argument("--resolution-scale", type=float)
+    pl.add_argument("--out", help="also say which jobs are already done in this dataset folder")
+
+    v = sub.add_parser("validate", help="check a scene file; print a summary or the first error")
+    v.add_argument("scene", help="scene YAML file")
+
+    i = sub.add_parser("info", help="describe a rendered dataset and check its files' sha256")
+    i.add_argument("dataset", help="dataset folder")
+
+    sub.add_parser("presets", help="list the named camera presets")
+    from generator.cli import evaluate as evaluate_cli
+    from generator.cli import export as export_cli
+    from generator.cli import patterns as patterns_cli
+    from generator.cli import report as report_cli
+
+    export_cli.add_parser(sub)
+    patterns_cli.add_parser(sub)
+    evaluate_cli.add_parser(sub)
+    report_cli.add_parser(sub)
+    return p
+
+
+def _cmd_render(args) -> int:
+    from generator.pipeline.run import Interrupted, Overrides, render_dataset
+
+    spp, scale = args.spp, args.resolution_scale
+    if args.preview:
+        spp = 16 if spp is None else spp
+        scale = 0.25 if scale is None else scale
+    overrides = Overrides(spp=spp, resolution_scale=scale, seed=args.seed)
+    try:
+        root = render_dataset(args.scene, args.out, variant=args.variant, overrides=overrides, force=args.force,
+                              suffix="-preview" if args.preview else "", executor=args.executor,
+                              scheduler=args.scheduler)
+    except Interrupted as exc:
+        sys.stderr.write(f"{exc}\n")
+        return 130
+    if args.export:
+        from generator.export.formats import export_dataset
+
+        export_dataset(root, args.export)
+    if not args.no_report:
+        from generator.report.page import write_report
+
+        page = write_report(root)
+        sys.stdout.write(f"report: {page}\n")
+    sys.stdout.write(f"dataset written to {root}\n")
+    if args.preview:
+        scene = args.scene or "scenes/benchmark.yaml"
+        sys.stdout.write(f"this was a preview; the full set: plasterbench render {scene}\n")
+    return 0
+
+
+def _cmd_plan(args) -> int:
+    from generator.pipeline.run import Overrides, plan_table
+
+    overrides = Overrides(spp=args.spp, resolution_scale=args.resolution_scale, seed=args.seed)
+    sys.stdout.write(plan_table(args.scene, overrides, args.out))
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from generator.pipeline.run import summary, validate
+
+    scene = validate(args.scene)
+    sys.stdout.write(f"{args.scene}: valid — {summary(scene, args.scene)}\n")
+    return 0
+
+
+def _cmd_info(args) -> int:
+    from generator.dataset.reader import load
+
+    ds = load(args.dataset)
+    m = ds.manifest
+    g = m["generator"]
+    lines = [
+        f"dataset  {ds.root}",
+        f"scene    {m['scene']['name']} (sha256 {m['scene']['sha256'][:12]})",
+        f"render   plasterbench {g['version']}, Mitsuba {g['mitsuba']}, drjit {g['drjit']}, variant {g['variant']}",
+        f"status   {'complete' if m.get('complete') else 'INCOMPLETE (run render again to resume)'}",
+        f"cameras  {len(ds.cameras)}",
+    ]
+    for cid, cam in ds.cameras.items():
+        K = cam.K
+        lines.append(f"  {cid}: {cam.width}×{cam.height} px, fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} "
+                     f"cx {K[0, 2]:.2f} cy {K[1, 2]:.2f}, C {[round(c, 4) for c in cam.C.tolist()]}")
+    lines.append(f"shots    {len(ds.shots)}")
+    for s in ds.shots:
+        lines.append(f"  {s['id']}: camera {s['camera']}, lights {', '.join(s['lights']) or '-'}")
+    layers = sorted({name for t in m["truth"].values() for name in t})
+    lines.append(f"truth    {', '.join(layers)}")
+    bad = ds.verify()
+    lines.append(f"files    {len(m['files'])}, " + ("all sha256 match" if not bad else f"{len(bad)} differ: {bad[:5]}"))
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0 if not bad else 1
+
+
+def _cmd_presets(args) -> int:
+    from generator.cameras.camera import CAMERA_PRESETS
+
+    for name, p in CAMERA_PRESETS.items():
+        sys.stdout.write(f"{name}: {p.width}×{p.height} px, fx {p.fx:.2f} fy {p.fy:.2f} cx {p.cx:.2f} cy {p.cy:.2f}\n")
+    return 0
+
+
+def _cmd_patterns(args) -> int:
+    from generator.cli import patterns as patterns_cli
+
+    return patterns_cli.run(args)
+
+
+def _cmd_export(args) -> int:
+    from generator.cli import export as export_cli
+
+    return export_cli.run(args)
+
+
+def _cmd_report(args) -> int:
+    from generator.cli import report as report_cli
+
+    return report_cli.run(args)
+
+
+def _cmd_evaluate(args) -> int:
+    from generator.cli import evaluate as evaluate_cli
+
+    return evaluate_cli.run(args)
+
+
+COMMANDS = {"render": _cmd_render, "plan": _cmd_plan, "validate": _cmd_validate, "info": _cmd_info, "presets": _cmd_presets,
+            "patterns": _cmd_patterns, "evaluate": _cmd_evaluate, "report": _cmd_report,
+            "export": _cmd_export}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    quiet = getattr(args, "quiet", False)
+    logging.basicConfig(level=logging.WARNING if quiet else logging.INFO, format="%(message)s", stream=sys.stderr)
+    if args.command is None:
+        _parser().print_help()
+        return EXIT_USER_ERROR
+    try:
+        return COMMANDS[args.command](args)
+    except UserError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        return 130
+

@@ -1,0 +1,222 @@
+"""The 7-parameter similarity registration of seed 003 (numpy, scipy).
+
+"A simple registration was used by minimizing the 1/2 norm error to the truth surface by
+nonlinear programming over parameters for translation, rotation, and a scale factor"; "a
+2.5 mm border was removed from the point cloud before registration" (Jennings & Black 2012,
+§V). Here:
+
+1. start: Umeyama's closed-form similarity (1991) to the closest surface points;
+2. iterate: Gauss-Newton steps on the point-to-surface distances (a point-to-plane ICP),
+   weighted by Tukey's biweight with a scale fixed at the start, while its loss decreases;
+3. polish: Powell's derivative-free search on the exact objective E_1/2 (Eq. 2) over the 7
+   parameters (rotation vector, translation, log scale) about the points' centroid.
+
+Every stage is kept only where it lowers E_1/2: never worse than no registration.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from generator.evaluate.metrics import half_norm
+
+DistanceFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]  # points → (signed d, closest q)
+
+
+@dataclass(frozen=True, eq=False)
+class Similarity:
+    """X' = scale · R · X + t.
+
+    scale : float; R : (3, 3) float64 rotation; t : (3,) float64, metres.
+    """
+
+    scale: float
+    R: np.ndarray
+    t: np.ndarray
+
+    @classmethod
+    def identity(cls) -> Similarity:
+        return cls(1.0, np.eye(3), np.zeros(3))
+
+    def apply(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) → (N, 3) transformed points."""
+        return self.scale * np.asarray(points, dtype=np.float64) @ self.R.T + self.t
+
+    def then(self, other: Similarity) -> Similarity:
+        """The similarity ``other ∘ self`` (self first)."""
+        return Similarity(other.scale * self.scale, other.R @ self.R, other.scale * other.R @ self.t + other.t)
+
+    def to_json(self) -> dict:
+        from scipy.spatial.transform import Rotation
+
+        rotvec = Rotation.from_matrix(self.R).as_rotvec()
+        angle = float(np.linalg.norm(rotvec))
+        return {"scale": float(self.scale), "rotation_matrix": self.R.tolist(),
+                "rotation_deg": math.degrees(angle),
+                "rotation_axis": (rotvec / angle).tolist() if angle > 0 else [0.0, 0.0, 1.0],
+                "translation_m": self.t.tolist()}
+
+
+def umeyama(source: np.ndarray, target: np.ndarray, weights: np.ndarray | None = None,
+            with_scale: bool = True) -> Similarity:
+    """Least-squares similarity mapping source onto target (Umeyama 1991), optionally weighted.
+
+    source, target : (N, 3) float64 corresponding points; weights : (N,) ≥ 0.
+    Minimises Σ w_i |target_i − (s R source_i + t)|².
+    """
+    X = np.asarray(source, dtype=np.float64)
+    Y = np.asarray(target, dtype=np.float64)
+    w = np.ones(len(X)) if weights is None else np.asarray(weights, dtype=np.float64)
+    w = w / w.sum()
+    mx, my = w @ X, w @ Y
+    Xc, Yc = X - mx, Y - my
+    cov = (Yc * w[:, None]).T @ Xc  # Σ w (y − my)(x − mx)ᵀ
+    U, D, Vt = np.linalg.svd(cov)
+    S = np.eye(3)
+    if np.linalg.det(U) * np.linalg.det(Vt) < 0:
+        S[2, 2] = -1.0
+    R = U @ S @ Vt
+    var_x = float(w @ np.sum(Xc**2, axis=1))
+    scale = float(np.trace(np.diag(D) @ S) / var_x) if with_scale and var_x > 0 else 1.0
+    return Similarity(scale, R, my - scale * R @ mx)
+
+
+def _delta(x: np.ndarray, centre: np.ndarray, length: float) -> Similarity:
+    """The similarity of the 7 search parameters: rotation vector (rad), translation / length,
+    log scale; rotation and scale act about ``centre``."""
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.from_rotvec(x[:3]).as_matrix()
+    s = math.exp(float(x[6]))
+    return Similarity(s, R, centre + x[3:6] * length - s * R @ centre)
+
+
+def register_similarity(points: np.ndarray, distance: DistanceFn, max_points: int = 2000, seed: int = 0,
+                        icp_iterations: int = 30, rounds: int = 4) -> tuple[Similarity, dict]:
+    """The similarity that minimises E_1/2 of the signed distances of ``points`` to a surface.
+
+    points : (N, 3) float64, metres (border already removed); distance : points → (signed
+    distance (N,), closest surface point (N, 3)). At most ``max_points`` points (a seeded
+    random subset) drive the search: 7 parameters against thousands of points, as in the study.
+
+    Returns the similarity and {"points_used", "objective_before", "objective_after" (metres,
+    on the points used), "icp_iterations", "powell_evaluations"}.
+    """
+    from scipy.optimize import minimize
+
+    P = np.asarray(points, dtype=np.float64)
+    if len(P) > max_points:
+        P = P[np.sort(np.random.default_rng(seed).choice(len(P), size=max_points, replace=False))]
+
+    def objective(T: Similarity) -> float:
+        return half_norm(distance(T.apply(P))[0])
+
+    best = Similarity.identity()
+    f_start = f_best = objective(best)
+    info = {"points_used": int(len(P)), "objective_before": f_start, "icp_iterations": 0, "powell_evaluations": 0}
+    if len(P) < 3 or not math.isfinite(f_start) or f_start == 0.0:
+        info["objective_after"] = f_start
+        return best, info
+    # 1. Umeyama's similarity to the closest surface points, with Tukey's biweight: gross
+    # outliers (beyond c, fixed from the starting residuals) get no weight, the rest nearly all
+    d, q = distance(P)
+    c = _tukey_scale(d)
+    current, f_current = best, _tukey_loss(d, c)
+    candidate = umeyama(P, q, _tukey_weights(d, c) + 1e-300)
+    f_candidate = _tukey_loss(distance(candidate.apply(P))[0], c)
+    if f_candidate < f_current:
+        current, f_current = candidate, f_candidate
+    # 2. weighted Gauss-Newton point-to-surface steps (a robust point-to-plane ICP): least
+    # squares with positive weights converges where the 1/2-norm's own reweighting stalls (it
+    # pins some residuals at zero and stops), and no inlier is left out, as trimming would.
+    # Each round fixes c from the residuals it starts with; a later round, with the inliers
+    # closer, has a smaller c and drops outliers that the first one still weighed.
+    for _ in range(rounds):
+        for it in range(icp_iterations):
+            moved = current.apply(P)
+            d, q = distance(moved)
+            step = _gauss_newton_step(moved, d, q, _tukey_weights(d, c))
+            info["icp_iterations"] += 1
+            if step is None:
+                break
+            centre, x = step
+            candidate = current.then(_delta(x, centre, 1.0))
+            f_candidate = _tukey_loss(distance(candidate.apply(P))[0], c)
+            if not f_candidate < f_current:
+                break
+            gain = f_current - f_candidate
+            current, f_current = candidate, f_candidate
+            if gain <= 1e-12 * f_candidate or f_candidate == 0.0:
+                break
+        c_next = _tukey_scale(distance(current.apply(P))[0])
+        if not c_next < 0.5 * c:
+            break
+        c = c_next
+        f_current = _tukey_loss(distance(current.apply(P))[0], c)
+    f = objective(current)
+    if f < f_best:
+        best, f_best = current, f
+    # 3. Powell on the exact objective, about the centroid of the current fit
+    moved = best.apply(P)
+    centre = moved.mean(axis=0)
+    length = float(np.sqrt(np.mean(np.sum((moved - centre) ** 2, axis=1)))) or 1.0
+
+    def f_x(x):
+        return half_norm(distance(_delta(x, centre, length).apply(moved))[0])
+
+    result = minimize(f_x, np.zeros(7), method="Powell",
+                      options={"direc": np.eye(7) * 1e-4, "xtol": 1e-9, "ftol": 1e-10, "maxfev": 400})
+    info["powell_evaluations"] = int(result.nfev)
+    if result.fun < f_best:
+        best, f_best = best.then(_delta(result.x, centre, length)), float(result.fun)
+    info["objective_after"] = f_best
+    return best, info
+
+
+TUKEY = 4.685  # Tukey's biweight constant (95 % efficiency for normal errors)
+
+
+def _tukey_scale(d: np.ndarray) -> float:
+    """c = 4.685 σ, σ = NMAD of the residuals, but at least their 90th percentile of |d| (so
+    that a fit exact on half of the points still weighs the others)."""
+    a = np.abs(d[np.isfinite(d)])
+    sigma = 1.4826 * float(np.median(np.abs(d - np.median(d))))
+    return max(TUKEY * sigma, float(np.quantile(a, 0.9)) if len(a) else 0.0, 1e-300)
+
+
+def _tukey_weights(d: np.ndarray, c: float) -> np.ndarray:
+    u = np.clip(np.abs(d) / c, 0.0, 1.0)
+    return (1.0 - u**2) ** 2
+
+
+def _tukey_loss(d: np.ndarray, c: float) -> float:
+    u = np.clip(np.abs(d) / c, 0.0, 1.0)
+    return float(np.sum(c**2 / 6.0 * (1.0 - (1.0 - u**2) ** 3)))
+
+
+def _gauss_newton_step(X: np.ndarray, d: np.ndarray, q: np.ndarray, w: np.ndarray):
+    """One weighted Gauss-Newton step for the signed distances d of points X (closest points q).
+
+    Linearised about the centroid c: e_i + n_i·(ω × (X_i − c) + τ + σ (X_i − c)), n_i the unit
+    normal (X_i − q_i)/d_i; weighted least squares. Returns (c, x) with x = (ω, τ, log(1 + σ)) as
+    _delta takes it (length 1), or None when too few points have a usable normal.
+    """
+    ok = (np.abs(d) > 1e-15) & (w > 0)
+    if ok.sum() < 7:
+        return None
+    Xo, do, wo = X[ok], d[ok], w[ok]
+    n = (Xo - q[ok]) / do[:, None]
+    c = Xo.mean(axis=0)
+    r = Xo - c
+    J = np.hstack([np.cross(r, n), n, np.einsum("ij,ij->i", n, r)[:, None]])
+    A = J.T @ (J * wo[:, None])
+    b = -J.T @ (wo * do)
+    try:
+        x = np.linalg.lstsq(A, b, rcond=1e-12)[0]
+    except np.linalg.LinAlgError:
+        return None
+    return c, np.r_[x[:3], x[3:6], math.log1p(x[6]) if x[6] > -1 else 0.0]

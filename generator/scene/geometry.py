@@ -1,0 +1,135 @@
+"""Scene objects → exact world-frame geometry (numpy and trimesh only, no renderer).
+
+Spheres stay analytic (the renderer intersects them exactly); planes are exact rectangles;
+everything else is a triangle mesh, and those triangles *are* the object: the renderer and
+the ground truth see the same surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from generator.scene import config as cfg
+from generator.scene import shapes
+from generator.errors import UserError
+
+
+@dataclass(frozen=True, eq=False)
+class SphereGeometry:
+    """center : (3,) float64 world, metres; radius : float, metres."""
+
+    center: np.ndarray
+    radius: float
+
+
+@dataclass(frozen=True, eq=False)
+class RectangleGeometry:
+    """to_world : (4, 4) float64 mapping the square [-1, 1]² (z = 0, normal +z) into the world."""
+
+    to_world: np.ndarray
+
+    @property
+    def normal(self) -> np.ndarray:
+        n = self.to_world[:3, 2]
+        return n / np.linalg.norm(n)
+
+    def mesh(self) -> trimesh.Trimesh:
+        corners = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [1, 1, 0, 1], [-1, 1, 0, 1]], dtype=float)
+        vertices = (corners @ self.to_world.T)[:, :3]
+        return trimesh.Trimesh(vertices, [[0, 1, 2], [0, 2, 3]], process=False)
+
+
+@dataclass(frozen=True, eq=False)
+class MeshGeometry:
+    """mesh : trimesh.Trimesh in world coordinates, metres, outward-facing winding."""
+
+    mesh: trimesh.Trimesh
+
+
+Geometry = SphereGeometry | RectangleGeometry | MeshGeometry
+
+
+def plane_axes(normal: tuple[float, float, float], rotation_deg: float = 0.0) -> np.ndarray:
+    """(3, 3) rows x, y, n: the rectangle's in-plane axes and unit normal (right-handed).
+
+    x is world x projected into the plane (world y when the normal is along x), then turned
+    by ``rotation_deg`` about the normal.
+    """
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    ref = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = ref - n * (ref @ n)
+    x /= np.linalg.norm(x)
+    y = np.cross(n, x)
+    a = np.radians(rotation_deg)
+    x, y = np.cos(a) * x + np.sin(a) * y, -np.sin(a) * x + np.cos(a) * y
+    return np.stack([x, y, n])
+
+
+def _placed(obj, local: trimesh.Trimesh, position) -> MeshGeometry:
+    M = shapes.transform_matrix(position=position, rotation=obj.rotation, scale=getattr(obj, "scale", 1.0))
+    return MeshGeometry(shapes.transformed(local, M))
+
+
+def object_geometry(obj: cfg.Object, scene_dir: Path | None = None) -> Geometry:
+    """The world-frame geometry of one scene object. Mesh files resolve against ``scene_dir``."""
+    if isinstance(obj, cfg.Sphere):
+        return SphereGeometry(np.array(obj.center, dtype=float), float(obj.radius))
+    if isinstance(obj, cfg.Plane):
+        x, y, n = plane_axes(obj.normal, obj.rotation)
+        M = np.eye(4)
+        M[:3, 0] = x * obj.size[0] / 2
+        M[:3, 1] = y * obj.size[1] / 2
+        M[:3, 2] = n
+        M[:3, 3] = obj.center
+        return RectangleGeometry(M)
+    if isinstance(obj, cfg.Box):
+        return _placed(obj, shapes.box_mesh(obj.size), obj.center)
+    if isinstance(obj, cfg.Cylinder):
+        return _placed(obj, shapes.cylinder_mesh(obj.radius, obj.height, sections=obj.sections), obj.center)
+    if isinstance(obj, cfg.Cone):
+        return _placed(obj, shapes.cone_mesh(obj.radius, obj.height, sections=obj.sections), obj.center)
+    if isinstance(obj, cfg.Torus):
+        local = shapes.torus_mesh(obj.major_radius, obj.minor_radius, major_sections=obj.sections,
+                                  minor_sections=max(3, obj.sections // 2))
+        return _placed(obj, local, obj.center)
+    if isinstance(obj, cfg.GentleSine):
+        local = shapes.gentle_sine_mesh(length=obj.length, width=obj.width, base_height=obj.base_height,
+                                        amplitude=obj.amplitude, periods=obj.periods, samples=obj.samples)
+        return _placed(obj, local, obj.position)
+    if isinstance(obj, cfg.ProtrudingSine):
+        local = shapes.protruding_sine_mesh(length=obj.length, width=obj.width, base_height=obj.base_height,
+                                            period=obj.period, amplitude=obj.amplitude, samples=obj.samples)
+        return _placed(obj, local, obj.position)
+    if isinstance(obj, cfg.AngularPlanes):
+        local = shapes.angular_planes_mesh(length=obj.length, width=obj.width, profile=obj.profile)
+        return _placed(obj, local, obj.position)
+    if isinstance(obj, cfg.MeshFile):
+        path = Path(obj.file)
+        if not path.is_absolute() and scene_dir is not None:
+            path = scene_dir / path
+        try:
+            local = shapes.load_mesh_file(path)
+        except ValueError as exc:
+            raise UserError(str(exc), path="file") from None
+        return _placed(obj, local, obj.position)
+    raise TypeError(f"no geometry for {type(obj).__name__}")  # a bug: every shape has a branch
+
+
+def scene_geometry(scene: cfg.Scene, scene_file: str | Path | None = None) -> list[Geometry]:
+    """Geometry of every object, in scene order; errors carry the object's key path."""
+    scene_dir = Path(scene_file).resolve().parent if scene_file else None
+    out = []
+    for i, obj in enumerate(scene.objects):
+        try:
+            out.append(object_geometry(obj, scene_dir))
+        except UserError as exc:
+            raise UserError(exc.message, file=str(scene_file) if scene_file else None,
+                            path=f"objects[{i}].{exc.path}" if exc.path else f"objects[{i}]") from None
+        except ValueError as exc:
+            raise UserError(str(exc), file=str(scene_file) if scene_file else None, path=f"objects[{i}]") from None
+    return out
