@@ -23,9 +23,9 @@ from generator.evaluate.core import (
     default_output,
     depth_discontinuities,
     evaluate,
-    textureless,
     write_evaluation,
 )
+from generator.truth.masks import textureless
 from generator.evaluate.inputs import write_colored_ply, write_pfm
 from generator.pipeline.run import Overrides, render_dataset
 

@@ -14,14 +14,13 @@ from generator.cameras.camera import PinholeCamera
 from generator.cameras.rectify import (
     correspondence_errors,
     depth_from_disparity,
-    discontinuity_mask,
     disparity_from_depth,
-    nonocc_mask,
-    occlusion_mask,
     rectify_pair,
     valid_region,
     warp_image,
 )
+from generator.truth.masks import discontinuity_mask
+from generator.truth.stereo import nonocc_mask, occlusion_mask
 
 # The analytic scene (world z up, metres): a wall y = WALL_Y facing the cameras, which stand near
 # y = -1.2, and a sphere in front of it at the point all cameras look at.

@@ -43,6 +43,7 @@ import cv2
 import numpy as np
 
 from generator.cameras.camera import PinholeCamera
+from generator.raster import sample_image
 
 Axis = Literal["horizontal", "vertical"]
 AXES: tuple[str, ...] = ("horizontal", "vertical")
@@ -492,229 +493,6 @@ def valid_region(H: np.ndarray, source_size: tuple[int, int], size: tuple[int, i
 
 # -- ground truth on the rectified cameras --------------------------------------------------------
 
-def disparity_from_depth(depth: np.ndarray, K_rect: np.ndarray | float, baseline: float, doffs: float,
-                         axis: Axis = "horizontal") -> np.ndarray:
-    """Middlebury disparity of a rectified camera's ground-truth depth.
-
-    With both rectified cameras sharing R and f, a point at depth Z lies at
-    ``x0 − x1 = f·B/Z + (c0 − c1)`` (module docstring), so we store
-    ``d = f·B/Z − doffs`` with ``doffs = c1 − c0``, i.e. ``Z = f·B/(d + doffs)`` as
-    Middlebury's calib.txt says. The depth is the same in both rectified cameras, so this gives
-    cam0's map (disp0: pixel (u, v) of cam0 ↔ (u − d, v) of cam1, horizontal; (u, v − d)
-    vertical) from cam0's depth and cam1's (disp1: cam1 pixel (u, v) ↔ cam0 (u + d, v), or
-    (u, v + d)) from cam1's.
-
-    Parameters
-    ----------
-    depth : (H, W) float, metres, camera z of a rectified camera; +inf (or NaN, ≤ 0) where none
-    K_rect : (3, 3) float64 or float
-        The rectified camera's K (fx used for horizontal, fy for vertical), or f itself, pixels.
-    baseline : float, metres
-    doffs : float, pixels: ``cx1 − cx0`` (horizontal) or ``cy1 − cy0`` (vertical)
-    axis : "horizontal" | "vertical"
-
-    Returns
-    -------
-    (H, W) float32, pixels, d = x0 − x1 (horizontal) or y0 − y1 (vertical); +inf where no
-    surface (Middlebury PFM's "unknown").
-    """
-    a = _axis_index(axis)
-    f = float(K_rect) if np.ndim(K_rect) == 0 else float(np.asarray(K_rect)[a, a])
-    Z = np.asarray(depth, dtype=np.float64)
-    ok = np.isfinite(Z) & (Z > 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        d = np.where(ok, f * baseline / Z - doffs, np.inf)
-    return d.astype(np.float32)
-
-
-def depth_from_disparity(disparity: np.ndarray, K_rect: np.ndarray | float, baseline: float, doffs: float,
-                         axis: Axis = "horizontal") -> np.ndarray:
-    """(H, W) float64 depth, metres: ``Z = f·B/(d + doffs)`` (Middlebury); +inf where d is not
-    finite or ``d + doffs ≤ 0``. Arguments as :func:`disparity_from_depth`."""
-    a = _axis_index(axis)
-    f = float(K_rect) if np.ndim(K_rect) == 0 else float(np.asarray(K_rect)[a, a])
-    dd = np.asarray(disparity, dtype=np.float64) + doffs
-    ok = np.isfinite(dd) & (dd > 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(ok, f * baseline / dd, np.inf)
-
-
-def _sample(image: np.ndarray, u: np.ndarray, v: np.ndarray, mode: str) -> np.ndarray:
-    """Sample ``image`` (H, W[, C]) at OpenCV pixel positions (u, v) (N,) — bilinear where all four
-    neighbouring centres are finite, else the nearest pixel. Positions must be inside
-    ``[−0.5, W − 0.5] × [−0.5, H − 0.5]``; beyond the outer centres the edge value is held."""
-    Hh, W = image.shape[:2]
-    un = np.clip(np.rint(u).astype(np.int64), 0, W - 1)
-    vn = np.clip(np.rint(v).astype(np.int64), 0, Hh - 1)
-    nearest = image[vn, un]
-    if mode == "nearest":
-        return nearest
-    uc, vc = np.clip(u, 0, W - 1), np.clip(v, 0, Hh - 1)
-    u0 = np.clip(np.floor(uc).astype(np.int64), 0, max(W - 2, 0))
-    v0 = np.clip(np.floor(vc).astype(np.int64), 0, max(Hh - 2, 0))
-    u1, v1 = np.minimum(u0 + 1, W - 1), np.minimum(v0 + 1, Hh - 1)
-    fu, fv = uc - u0, vc - v0
-    if image.ndim == 3:
-        fu, fv = fu[:, None], fv[:, None]
-    q00, q01, q10, q11 = image[v0, u0], image[v0, u1], image[v1, u0], image[v1, u1]
-    with np.errstate(invalid="ignore"):
-        bil = (1 - fv) * ((1 - fu) * q00 + fu * q01) + fv * ((1 - fu) * q10 + fu * q11)
-    finite = np.isfinite(q00) & np.isfinite(q01) & np.isfinite(q10) & np.isfinite(q11)
-    return np.where(finite, bil, nearest)
-
-
-def _sample_depth(D: np.ndarray, u: np.ndarray, v: np.ndarray, jump: float) -> np.ndarray:
-    """(N,) depth at (u, v): bilinear where the four neighbouring centres are finite and within
-    ``jump`` (relative) of each other, else the nearest pixel's."""
-    Hh, W = D.shape
-    uc, vc = np.clip(u, 0, W - 1), np.clip(v, 0, Hh - 1)
-    u0 = np.clip(np.floor(uc).astype(np.int64), 0, max(W - 2, 0))
-    v0 = np.clip(np.floor(vc).astype(np.int64), 0, max(Hh - 2, 0))
-    u1, v1 = np.minimum(u0 + 1, W - 1), np.minimum(v0 + 1, Hh - 1)
-    q = np.stack([D[v0, u0], D[v0, u1], D[v1, u0], D[v1, u1]], axis=1)
-    q = np.where(np.isfinite(q) & (q > 0), q, np.inf)
-    lo, hi = q.min(axis=1), q.max(axis=1)
-    fu, fv = uc - u0, vc - v0
-    with np.errstate(invalid="ignore"):
-        bil = (1 - fv) * ((1 - fu) * q[:, 0] + fu * q[:, 1]) + fv * ((1 - fu) * q[:, 2] + fu * q[:, 3])
-        smooth = np.isfinite(hi) & (hi <= lo * (1 + jump))
-    return np.where(smooth, bil, _sample(D, u, v, "nearest"))
-
-
-SAMPLINGS = ("bilinear", "nearest")
-
-
-def occlusion_mask(position: np.ndarray, camera: PinholeCamera, other: PinholeCamera, depth_other: np.ndarray,
-                   tol: float = 1e-3, sampling: str = "bilinear", jump: float = 0.05) -> np.ndarray:
-    """Pixels of ``camera`` whose ground-truth 3D point ``other`` does not see.
-
-    A point X is not seen when it projects outside ``other``'s image area (beyond the outer
-    pixel edges, or behind the camera), or when it is hidden: ``other``'s ground-truth depth
-    sampled at X's projection is smaller than X's own depth in ``other`` by more than
-    ``tol`` relative, ``depth_other(x) < z·(1 − tol)``. With ``sampling="bilinear"`` the depth
-    is interpolated between the four surrounding pixel centres where they all have a surface
-    and lie within ``jump`` (relative) of each other — exact on planes, so ``tol`` only covers
-    float32 round-off and curvature; across a discontinuity of ``other``'s depth (where
-    interpolating would invent a surface between the two) it is the nearest pixel's depth.
-    ``sampling="nearest"`` always takes the nearest pixel. A sampled +inf (no surface) counts
-    as seen. So the mask is exact except where the point lands within about a pixel of an
-    occluding contour of ``other`` (or of the occlusion boundary in ``camera``), and on
-    surfaces seen at grazing incidence by ``other`` (depth changing by more than ``jump`` per
-    pixel), where the nearest pixel's depth may call a seen point hidden.
-
-    Works for any two cameras (typically the rectified cam0/cam1 of a pair, either way round).
-
-    Parameters
-    ----------
-    position : (H, W, 3) float, metres, world frame; NaN where ``camera`` sees no surface
-    camera : PinholeCamera the ``position`` map belongs to (its size must match)
-    other : PinholeCamera
-    depth_other : (H', W') float, metres, camera z of ``other``; +inf where none
-    tol : float, relative depth tolerance (default 1e-3: 1 mm at 1 m)
-    sampling : "bilinear" | "nearest"
-    jump : float, relative depth spread of the four neighbours above which bilinear sampling
-        gives way to the nearest pixel (default 0.05: a 45° surface at f = 150 px already
-        changes depth by 1 % a pixel; mixing two surfaces closer than that only matters within
-        a pixel of their contour)
-
-    Returns
-    -------
-    (H, W) bool, True where the point exists and is not seen by ``other``; False where
-    ``camera`` sees no surface (no ground truth there, see :func:`nonocc_mask`).
-    """
-    if sampling not in SAMPLINGS:
-        raise ValueError(f"sampling must be one of {list(SAMPLINGS)}, got {sampling!r}")
-    P = np.asarray(position, dtype=np.float64)
-    if P.shape != (camera.height, camera.width, 3):
-        raise ValueError(f"position must be ({camera.height}, {camera.width}, 3) for camera {camera.id!r}, "
-                         f"got {P.shape}")
-    D = np.asarray(depth_other, dtype=np.float64)
-    if D.shape != (other.height, other.width):
-        raise ValueError(f"depth_other must be ({other.height}, {other.width}) for camera {other.id!r}, "
-                         f"got {D.shape}")
-    X = P.reshape(-1, 3)
-    has = np.isfinite(X).all(axis=1)
-    out = np.zeros(len(X), dtype=bool)
-    Xs = X[has]
-    z = other.world_to_camera(Xs)[:, 2]  # X's own depth in `other`
-    with np.errstate(divide="ignore", invalid="ignore"):
-        uv = other.project(Xs)
-    u, v = uv[:, 0], uv[:, 1]
-    inside = (z > 0) & (u >= -0.5) & (u <= other.width - 0.5) & (v >= -0.5) & (v <= other.height - 0.5)
-    hidden = np.ones(len(Xs), dtype=bool)
-    if sampling == "nearest":
-        sampled = _sample(D, u[inside], v[inside], "nearest")
-    else:
-        sampled = _sample_depth(D, u[inside], v[inside], jump)
-    with np.errstate(invalid="ignore"):
-        hidden[inside] = sampled < z[inside] * (1 - tol)
-    out[np.flatnonzero(has)] = hidden
-    return out.reshape(camera.height, camera.width)
-
-
-def discontinuity_mask(depth: np.ndarray, threshold: float = 0.01, width: int = 2) -> np.ndarray:
-    """Depth-discontinuity band.
-
-    Two 4-neighbours a, b jump when exactly one of them has a surface, or when the step between
-    them is larger than ``threshold`` (relative) AND the local slope on neither side explains
-    it: inverse depth w = 1/Z is affine in the pixel coordinates on a plane, so the surface
-    continued linearly (in w) from the pixel before a predicts b, and from the pixel after b
-    predicts a; a real jump misses both predictions by more than ``threshold``·w. So a steep,
-    smooth surface (a slanted table seen at low resolution) is not marked, at any resolution.
-    Where a side has no further pixel, the raw step decides. Both pixels of every jump are
-    marked, then dilated by a (2·width + 1)² square (as the Middlebury 2001 masks, Scharstein &
-    Szeliski 2002).
-
-    Parameters
-    ----------
-    depth : (H, W) float, metres, camera z; +inf/NaN/≤ 0 where no surface
-    threshold : float, relative (default 0.01, i.e. 1 %)
-    width : int, dilation radius, pixels (default 2; 0: only the pixels at the jump)
-
-    Returns
-    -------
-    (H, W) bool
-    """
-    if width < 0:
-        raise ValueError(f"width must be ≥ 0 pixels, got {width}")
-    Z = np.asarray(depth, dtype=np.float64)
-    ok = np.isfinite(Z) & (Z > 0)
-    w = np.where(ok, 1.0 / np.where(ok, Z, 1.0), np.nan)
-    mark = np.zeros(Z.shape, dtype=bool)
-    for axis in (0, 1):
-        wt = np.moveaxis(w, axis, 0)
-        okt = np.moveaxis(ok, axis, 0)
-        m = np.moveaxis(mark, axis, 0)
-        a, b = wt[:-1], wt[1:]
-        step = np.abs(a - b) / np.minimum(a, b)
-        big = okt[:-1] & okt[1:] & (step > threshold)
-        # predictions of b from a's side and of a from b's side (NaN where unavailable)
-        pred_b = np.full_like(a, np.nan)
-        pred_b[1:] = 2 * wt[1:-1] - wt[:-2]
-        pred_a = np.full_like(a, np.nan)
-        pred_a[:-1] = 2 * wt[1:-1] - wt[2:]
-        with np.errstate(invalid="ignore"):
-            miss_b = ~(np.abs(b - pred_b) <= threshold * b)  # NaN prediction: no slope to explain it
-            miss_a = ~(np.abs(a - pred_a) <= threshold * a)
-        jump = (big & miss_a & miss_b) | (okt[:-1] != okt[1:])
-        m[:-1] |= jump
-        m[1:] |= jump
-    if width > 0:
-        kernel = np.ones((2 * width + 1, 2 * width + 1), np.uint8)
-        mark = cv2.dilate(mark.astype(np.uint8), kernel) > 0
-    return mark
-
-
-def nonocc_mask(disparity: np.ndarray, occluded: np.ndarray) -> np.ndarray:
-    """(H, W) uint8 Middlebury ``mask0nocc.png``: 255 non-occluded (evaluated), 128 occluded, 0 no
-    ground truth (non-finite disparity)."""
-    d = np.asarray(disparity)
-    out = np.zeros(d.shape, dtype=np.uint8)
-    has = np.isfinite(d)
-    out[has] = 255
-    out[has & np.asarray(occluded, dtype=bool)] = 128
-    return out
-
 
 def correspondence_errors(pair: RectifiedPair, position0: np.ndarray, disparity0: np.ndarray,
                           position1: np.ndarray | None = None, valid: np.ndarray | None = None,
@@ -772,7 +550,7 @@ def correspondence_errors(pair: RectifiedPair, position0: np.ndarray, disparity0
         if inside.any():
             uu, vv = x1[inside, 0], x1[inside, 1]
             # bilinear only: the nearest-pixel fallback of _sample would hide a wrong partner
-            X1 = _sample(P1, uu, vv, "bilinear")
+            X1 = sample_image(P1, uu, vv, "bilinear")
             Wc, Hc = cam1.width, cam1.height
             u0 = np.clip(np.floor(uu).astype(np.int64), 0, max(Wc - 2, 0))
             v0 = np.clip(np.floor(vv).astype(np.int64), 0, max(Hc - 2, 0))
@@ -787,3 +565,50 @@ def correspondence_errors(pair: RectifiedPair, position0: np.ndarray, disparity0
         m[ok] = dist
         out["point"] = m
     return out
+
+
+def disparity_from_depth(depth: np.ndarray, K_rect: np.ndarray | float, baseline: float, doffs: float,
+                         axis: Axis = "horizontal") -> np.ndarray:
+    """Middlebury disparity of a rectified camera's ground-truth depth.
+
+    With both rectified cameras sharing R and f, a point at depth Z lies at
+    ``x0 − x1 = f·B/Z + (c0 − c1)`` (module docstring), so we store
+    ``d = f·B/Z − doffs`` with ``doffs = c1 − c0``, i.e. ``Z = f·B/(d + doffs)`` as
+    Middlebury's calib.txt says. The depth is the same in both rectified cameras, so this gives
+    cam0's map (disp0: pixel (u, v) of cam0 ↔ (u − d, v) of cam1, horizontal; (u, v − d)
+    vertical) from cam0's depth and cam1's (disp1: cam1 pixel (u, v) ↔ cam0 (u + d, v), or
+    (u, v + d)) from cam1's.
+
+    Parameters
+    ----------
+    depth : (H, W) float, metres, camera z of a rectified camera; +inf (or NaN, ≤ 0) where none
+    K_rect : (3, 3) float64 or float
+        The rectified camera's K (fx used for horizontal, fy for vertical), or f itself, pixels.
+    baseline : float, metres
+    doffs : float, pixels: ``cx1 − cx0`` (horizontal) or ``cy1 − cy0`` (vertical)
+    axis : "horizontal" | "vertical"
+
+    Returns
+    -------
+    (H, W) float32, pixels, d = x0 − x1 (horizontal) or y0 − y1 (vertical); +inf where no
+    surface (Middlebury PFM's "unknown").
+    """
+    a = _axis_index(axis)
+    f = float(K_rect) if np.ndim(K_rect) == 0 else float(np.asarray(K_rect)[a, a])
+    Z = np.asarray(depth, dtype=np.float64)
+    ok = np.isfinite(Z) & (Z > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.where(ok, f * baseline / Z - doffs, np.inf)
+    return d.astype(np.float32)
+
+
+def depth_from_disparity(disparity: np.ndarray, K_rect: np.ndarray | float, baseline: float, doffs: float,
+                         axis: Axis = "horizontal") -> np.ndarray:
+    """(H, W) float64 depth, metres: ``Z = f·B/(d + doffs)`` (Middlebury); +inf where d is not
+    finite or ``d + doffs ≤ 0``. Arguments as :func:`disparity_from_depth`."""
+    a = _axis_index(axis)
+    f = float(K_rect) if np.ndim(K_rect) == 0 else float(np.asarray(K_rect)[a, a])
+    dd = np.asarray(disparity, dtype=np.float64) + doffs
+    ok = np.isfinite(dd) & (dd > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ok, f * baseline / dd, np.inf)

@@ -33,6 +33,7 @@ import numpy as np
 
 from generator import __version__
 from generator.evaluate import metrics as em
+from generator.truth.masks import textureless
 from generator.errors import UserError, did_you_mean
 from generator.evaluate.inputs import MapRequest, read_map, read_surface
 
@@ -221,17 +222,6 @@ def _mask_noshadow(ref: _Reference, s: Settings):
     if "noshadow" not in ref.layers():
         return None, "the dataset has no noshadow layer (no point light or projector)"
     return ref.truth("noshadow") > 0, "truth noshadow.png: lit by every point light and projector"
-
-
-def textureless(grey8: np.ndarray, window: int, threshold: float) -> np.ndarray:
-    """(H, W) bool: the squared horizontal forward difference of the grey image (8-bit levels),
-    averaged over a window × window box, is below threshold (Scharstein & Szeliski 2002)."""
-    from scipy.ndimage import uniform_filter
-
-    g = np.asarray(grey8, dtype=np.float64)
-    dx = np.zeros_like(g)
-    dx[:, :-1] = g[:, 1:] - g[:, :-1]
-    return uniform_filter(dx**2, size=window, mode="nearest") < threshold
 
 
 def _mask_uniform(ref: _Reference, s: Settings):

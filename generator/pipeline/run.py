@@ -200,7 +200,7 @@ def _truth_outputs(mi, dr, mi_scene, cam, n_objects, projectors, point_lights, l
     from generator.cameras.projector import projector_pixels
     from generator.truth.cast import cast_truth, visibility
 
-    from generator.cameras.rectify import discontinuity_mask
+    from generator.truth.masks import discontinuity_mask
 
     maps = cast_truth(mi, dr, mi_scene, cam, n_objects)
     out = [(layers[name], writer, maps[name]) for name, (_, writer) in TRUTH_LAYERS.items()]
@@ -560,7 +560,8 @@ def _pair_layers(pair, cam: PinholeCamera) -> dict[str, str]:
 def _pair_outputs(root: Path, pair, truth: dict[str, dict[str, str]]) -> list[tuple]:
     """Disparity (Middlebury sign), occlusion, non-occlusion and discontinuity maps of both
     rectified cameras, from their ray-cast truth (read back from disk)."""
-    from generator.cameras.rectify import disparity_from_depth, nonocc_mask, occlusion_mask
+    from generator.cameras.rectify import disparity_from_depth
+    from generator.truth.stereo import nonocc_mask, occlusion_mask
 
     def layer(cam, name, vector=False):
         ch = io.read_exr(root / truth[cam.id][name])
@@ -586,7 +587,7 @@ def _uniformity(png: Path) -> np.ndarray:
     """(H, W) uint8, 255 where the texture is too weak to match: the mean squared horizontal
     grey-level difference (8-bit) over a 3×3 window is below 4 (Scharstein & Szeliski 2002's
     textureless rule, as generator.evaluate.core uses it)."""
-    from generator.evaluate.core import textureless
+    from generator.truth.masks import textureless
 
     raw = io.read_png(png)
     image = raw.astype(np.float64)
