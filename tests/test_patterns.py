@@ -375,7 +375,7 @@ def test_unknown_name_and_bad_yaml(tmp_path):
     with pytest.raises(UserError, match="did you mean 'speckle_jennings'"):
         P.load_pattern("speckle_jenings")
     (tmp_path / "broken.yaml").write_text("generator: [speckle\n")
-    with pytest.raises(UserError, match="not valid YAML"):
+    with pytest.raises(UserError, match="line 2, column 1: YAML syntax error"):
         P.load_pattern("broken", search_dir=tmp_path)
     (tmp_path / "mine.yaml").write_text("generator: noise\nseed: 3\nresolution: [32, 16]\nparams: {grain_px: 4}\n")
     seq = P.load_pattern("mine", search_dir=tmp_path)
@@ -446,10 +446,17 @@ def test_cli_render_describe_list(tmp_path, capsys):
 def test_library_imports_no_renderer():
     """generator.scene.patterns is numpy-only (PNG/EXR readers are imported lazily from generator.io)."""
     import ast
+    import importlib
     import inspect
+    import pkgutil
 
-    tree = ast.parse(inspect.getsource(P))
-    imported = {a.name.split(".")[0] for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))
-                for a in getattr(node, "names", [])} | {(node.module or "").split(".")[0] for node in ast.walk(tree)
-                                                        if isinstance(node, ast.ImportFrom)}
-    assert "mitsuba" not in imported and "drjit" not in imported and "cv2" not in imported
+    # The package face and every module of the package (one per generator family, loading, ...).
+    modules = [P] + [importlib.import_module(f"{P.__name__}.{m.name}") for m in pkgutil.iter_modules(P.__path__)]
+    assert len(modules) > 1
+    for module in modules:
+        tree = ast.parse(inspect.getsource(module))
+        nodes = list(ast.walk(tree))
+        imported = {a.name.split(".")[0] for node in nodes if isinstance(node, (ast.Import, ast.ImportFrom))
+                    for a in node.names} | {(node.module or "").split(".")[0] for node in nodes
+                                            if isinstance(node, ast.ImportFrom)}
+        assert "mitsuba" not in imported and "drjit" not in imported and "cv2" not in imported, module.__name__

@@ -7,15 +7,30 @@ the ground truth see the same surface.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
 
-from generator.scene import config as cfg
-from generator.scene import shapes
 from generator.errors import UserError
+from generator.scene import shapes
+from generator.scene.model import Scene
+from generator.scene.objects import (
+    AngularPlanes,
+    Box,
+    Cone,
+    Cylinder,
+    GentleSine,
+    MeshFile,
+    Object,
+    Plane,
+    ProtrudingSine,
+    Sphere,
+    Torus,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,52 +90,90 @@ def _placed(obj, local: trimesh.Trimesh, position) -> MeshGeometry:
     return MeshGeometry(shapes.transformed(local, M))
 
 
-def object_geometry(obj: cfg.Object, scene_dir: Path | None = None) -> Geometry:
+def _sphere(obj: Sphere, scene_dir: Path | None) -> Geometry:
+    return SphereGeometry(np.array(obj.center, dtype=float), float(obj.radius))
+
+
+def _plane(obj: Plane, scene_dir: Path | None) -> Geometry:
+    x, y, n = plane_axes(obj.normal, obj.rotation)
+    M = np.eye(4)
+    M[:3, 0] = x * obj.size[0] / 2
+    M[:3, 1] = y * obj.size[1] / 2
+    M[:3, 2] = n
+    M[:3, 3] = obj.center
+    return RectangleGeometry(M)
+
+
+def _box(obj: Box, scene_dir: Path | None) -> Geometry:
+    return _placed(obj, shapes.box_mesh(obj.size), obj.center)
+
+
+def _cylinder(obj: Cylinder, scene_dir: Path | None) -> Geometry:
+    return _placed(obj, shapes.cylinder_mesh(obj.radius, obj.height, sections=obj.sections), obj.center)
+
+
+def _cone(obj: Cone, scene_dir: Path | None) -> Geometry:
+    return _placed(obj, shapes.cone_mesh(obj.radius, obj.height, sections=obj.sections), obj.center)
+
+
+def _torus(obj: Torus, scene_dir: Path | None) -> Geometry:
+    local = shapes.torus_mesh(obj.major_radius, obj.minor_radius, major_sections=obj.sections,
+                              minor_sections=max(3, obj.sections // 2))
+    return _placed(obj, local, obj.center)
+
+
+def _gentle_sine(obj: GentleSine, scene_dir: Path | None) -> Geometry:
+    local = shapes.gentle_sine_mesh(length=obj.length, width=obj.width, base_height=obj.base_height,
+                                    amplitude=obj.amplitude, periods=obj.periods, samples=obj.samples)
+    return _placed(obj, local, obj.position)
+
+
+def _protruding_sine(obj: ProtrudingSine, scene_dir: Path | None) -> Geometry:
+    local = shapes.protruding_sine_mesh(length=obj.length, width=obj.width, base_height=obj.base_height,
+                                        period=obj.period, amplitude=obj.amplitude, samples=obj.samples)
+    return _placed(obj, local, obj.position)
+
+
+def _angular_planes(obj: AngularPlanes, scene_dir: Path | None) -> Geometry:
+    local = shapes.angular_planes_mesh(length=obj.length, width=obj.width, profile=obj.profile)
+    return _placed(obj, local, obj.position)
+
+
+def _mesh_file(obj: MeshFile, scene_dir: Path | None) -> Geometry:
+    path = Path(obj.file)
+    if not path.is_absolute() and scene_dir is not None:
+        path = scene_dir / path
+    try:
+        local = shapes.load_mesh_file(path)
+    except ValueError as exc:
+        raise UserError(str(exc), path="file") from None
+    return _placed(obj, local, obj.position)
+
+
+# The geometry of each object type of the scene model (generator.scene.objects).
+GEOMETRY_BUILDERS: dict[type, Callable[[Any, Path | None], Geometry]] = {
+    Sphere: _sphere,
+    Plane: _plane,
+    Box: _box,
+    Cylinder: _cylinder,
+    Cone: _cone,
+    Torus: _torus,
+    GentleSine: _gentle_sine,
+    ProtrudingSine: _protruding_sine,
+    AngularPlanes: _angular_planes,
+    MeshFile: _mesh_file,
+}
+
+
+def object_geometry(obj: Object, scene_dir: Path | None = None) -> Geometry:
     """The world-frame geometry of one scene object. Mesh files resolve against ``scene_dir``."""
-    if isinstance(obj, cfg.Sphere):
-        return SphereGeometry(np.array(obj.center, dtype=float), float(obj.radius))
-    if isinstance(obj, cfg.Plane):
-        x, y, n = plane_axes(obj.normal, obj.rotation)
-        M = np.eye(4)
-        M[:3, 0] = x * obj.size[0] / 2
-        M[:3, 1] = y * obj.size[1] / 2
-        M[:3, 2] = n
-        M[:3, 3] = obj.center
-        return RectangleGeometry(M)
-    if isinstance(obj, cfg.Box):
-        return _placed(obj, shapes.box_mesh(obj.size), obj.center)
-    if isinstance(obj, cfg.Cylinder):
-        return _placed(obj, shapes.cylinder_mesh(obj.radius, obj.height, sections=obj.sections), obj.center)
-    if isinstance(obj, cfg.Cone):
-        return _placed(obj, shapes.cone_mesh(obj.radius, obj.height, sections=obj.sections), obj.center)
-    if isinstance(obj, cfg.Torus):
-        local = shapes.torus_mesh(obj.major_radius, obj.minor_radius, major_sections=obj.sections,
-                                  minor_sections=max(3, obj.sections // 2))
-        return _placed(obj, local, obj.center)
-    if isinstance(obj, cfg.GentleSine):
-        local = shapes.gentle_sine_mesh(length=obj.length, width=obj.width, base_height=obj.base_height,
-                                        amplitude=obj.amplitude, periods=obj.periods, samples=obj.samples)
-        return _placed(obj, local, obj.position)
-    if isinstance(obj, cfg.ProtrudingSine):
-        local = shapes.protruding_sine_mesh(length=obj.length, width=obj.width, base_height=obj.base_height,
-                                            period=obj.period, amplitude=obj.amplitude, samples=obj.samples)
-        return _placed(obj, local, obj.position)
-    if isinstance(obj, cfg.AngularPlanes):
-        local = shapes.angular_planes_mesh(length=obj.length, width=obj.width, profile=obj.profile)
-        return _placed(obj, local, obj.position)
-    if isinstance(obj, cfg.MeshFile):
-        path = Path(obj.file)
-        if not path.is_absolute() and scene_dir is not None:
-            path = scene_dir / path
-        try:
-            local = shapes.load_mesh_file(path)
-        except ValueError as exc:
-            raise UserError(str(exc), path="file") from None
-        return _placed(obj, local, obj.position)
-    raise TypeError(f"no geometry for {type(obj).__name__}")  # a bug: every shape has a branch
+    build = GEOMETRY_BUILDERS.get(type(obj))
+    if build is None:
+        raise TypeError(f"no geometry for {type(obj).__name__}")  # a bug: every shape has an entry
+    return build(obj, scene_dir)
 
 
-def scene_geometry(scene: cfg.Scene, scene_file: str | Path | None = None) -> list[Geometry]:
+def scene_geometry(scene: Scene, scene_file: str | Path | None = None) -> list[Geometry]:
     """Geometry of every object, in scene order; errors carry the object's key path."""
     scene_dir = Path(scene_file).resolve().parent if scene_file else None
     out = []
@@ -133,3 +186,8 @@ def scene_geometry(scene: cfg.Scene, scene_file: str | Path | None = None) -> li
         except ValueError as exc:
             raise UserError(str(exc), file=str(scene_file) if scene_file else None, path=f"objects[{i}]") from None
     return out
+
+
+def shape_key(index: int) -> str:
+    """Mitsuba dictionary key of object ``index`` (0-based); maps ray hits back to objects."""
+    return f"object_{index:04d}"

@@ -1,0 +1,316 @@
+"""The laboratory's objects and their (matte) materials: analytic shapes, tessellated solids,
+mesh files and the texture-photogrammetry test articles.
+
+Frozen dataclasses of the scene model; each shape is told apart by its ``shape`` field. Metres;
+rotations are Euler angles in degrees. The meshes themselves are built by
+:mod:`generator.scene.geometry` from :mod:`generator.scene.shapes`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from generator.errors import UserError, did_you_mean
+from generator.scene.fields import (
+    Color,
+    Vec2,
+    Vec3,
+    check_id,
+    check_nonzero,
+    check_positive,
+    check_sections,
+    check_unit_colour,
+)
+
+# Default knots of the angular-planes article: (fraction of the length, height in metres). One
+# significant peak (50 mm at 45 % of the length) with lower shoulders on either side, as in the
+# paper's third article (also the default of generator.scene.shapes.angular_planes_mesh).
+DEFAULT_ANGULAR_PROFILE: tuple[Vec2, ...] = (
+    (0.0, 0.030),
+    (0.25, 0.038),
+    (0.45, 0.050),
+    (0.6, 0.034),
+    (0.8, 0.040),
+    (1.0, 0.030),
+)
+
+# Mesh file suffixes a MeshFile may name (generator.scene.shapes.load_mesh_file reads them).
+SUPPORTED_MESH_SUFFIXES = (".obj", ".ply", ".stl")
+
+
+# --------------------------------------------------------------------------------------------
+# Materials
+
+
+PLASTER_ALBEDO = 0.8
+
+
+@dataclass(frozen=True)
+class Material:
+    """A matte (Lambertian) material. ``plaster`` is white plaster, albedo 0.8 unless set."""
+
+    type: Literal["plaster", "diffuse"] = "plaster"
+    # Diffuse reflectance: one number (grey) or [r, g, b], each within [0, 1].
+    albedo: Color | None = PLASTER_ALBEDO
+
+    @classmethod
+    def _coerce(cls, value: Any) -> Any:
+        # `material: plaster` is shorthand for `material: {type: plaster}`.
+        if isinstance(value, str):
+            if value not in ("plaster", "diffuse"):
+                raise UserError(
+                    f"expected 'plaster' or a mapping {{type: diffuse, albedo: ...}}, got {value!r}"
+                    + did_you_mean(value, ["plaster", "diffuse"])
+                )
+            value = {"type": value}
+        if isinstance(value, dict) and value.get("type") == "diffuse" and "albedo" not in value:
+            raise UserError("a diffuse material needs an albedo (a number or [r, g, b] in [0, 1])")
+        if isinstance(value, dict) and value.get("type", "plaster") == "plaster" and "albedo" not in value:
+            value = {**value, "albedo": PLASTER_ALBEDO}  # filled in, so the resolved scene shows it
+        return value
+
+    def _check(self, fail) -> None:
+        if self.albedo is not None:
+            check_unit_colour(fail, "albedo", self.albedo)
+
+    @property
+    def rgb(self) -> Vec3:
+        """Diffuse reflectance as (r, g, b)."""
+        a = PLASTER_ALBEDO if self.albedo is None else self.albedo
+        return a if isinstance(a, tuple) else (a, a, a)
+
+    @property
+    def is_grey(self) -> bool:
+        r, g, b = self.rgb
+        return r == g == b
+
+
+PLASTER = Material()
+
+
+# --------------------------------------------------------------------------------------------
+# Objects
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Object:
+    # Unique object id (letters, digits, '_', '-', '.').
+    id: str
+    material: Material = PLASTER
+
+    def _check(self, fail) -> None:
+        check_id(fail, self.id)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sphere(_Object):
+    """An exact (analytic) sphere."""
+
+    shape: Literal["sphere"]
+    center: Vec3
+    radius: float
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        check_positive(fail, "radius", self.radius)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Plane(_Object):
+    """A rectangle of ``size`` (along its local x, y) centred at ``center``, facing ``normal``.
+
+    Its local x axis is world x projected into the plane (world y if the normal is along x),
+    turned by ``rotation`` degrees about the normal.
+    """
+
+    shape: Literal["plane"]
+    center: Vec3
+    normal: Vec3 = (0.0, 0.0, 1.0)
+    size: Vec2 = (1.0, 1.0)
+    rotation: float = 0.0
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        check_nonzero(fail, "normal", self.normal)
+        if any(not s > 0 for s in self.size):
+            fail("size", f"both sides must be > 0, got {list(self.size)}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Placed(_Object):
+    # Euler angles in degrees, extrinsic x then y then z: R = Rz·Ry·Rx.
+    rotation: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Box(_Placed):
+    """An axis-aligned box of ``size`` centred at ``center`` (then rotated)."""
+
+    shape: Literal["box"]
+    center: Vec3
+    size: Vec3
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        if any(not s > 0 for s in self.size):
+            fail("size", f"all sides must be > 0, got {list(self.size)}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cylinder(_Placed):
+    """A capped cylinder, axis along local z, ``center`` at the middle of the axis."""
+
+    shape: Literal["cylinder"]
+    center: Vec3
+    radius: float
+    height: float
+    sections: int = 128
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        check_positive(fail, "radius", self.radius)
+        check_positive(fail, "height", self.height)
+        check_sections(fail, self.sections)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cone(_Placed):
+    """A cone with its base disc at ``center`` and its apex ``height`` above along local z."""
+
+    shape: Literal["cone"]
+    center: Vec3
+    radius: float
+    height: float
+    sections: int = 128
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        check_positive(fail, "radius", self.radius)
+        check_positive(fail, "height", self.height)
+        check_sections(fail, self.sections)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Torus(_Placed):
+    """A torus centred at ``center`` lying in the local xy-plane."""
+
+    shape: Literal["torus"]
+    center: Vec3
+    major_radius: float
+    minor_radius: float
+    sections: int = 128
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        check_positive(fail, "major_radius", self.major_radius)
+        check_positive(fail, "minor_radius", self.minor_radius)
+        if not self.minor_radius < self.major_radius:
+            fail("minor_radius", f"must be < major_radius ({self.major_radius}), got {self.minor_radius}")
+        check_sections(fail, self.sections)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MeshFile(_Placed):
+    """A mesh file (OBJ, PLY, STL) placed by ``position``, ``rotation``, ``scale``.
+
+    ``file`` is relative to the scene file. The triangles are the ground truth.
+    """
+
+    shape: Literal["mesh"]
+    file: str
+    position: Vec3 = (0.0, 0.0, 0.0)
+    scale: float | Vec3 = 1.0
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        scales = self.scale if isinstance(self.scale, tuple) else (self.scale,)
+        if any(s == 0 for s in scales):
+            fail("scale", f"must be non-zero, got {self.scale}")
+        if Path(self.file).suffix.lower() not in SUPPORTED_MESH_SUFFIXES:
+            fail("file", f"expected an .obj, .ply or .stl file, got {self.file!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Article(_Placed):
+    # The footprint centre of the block's bottom face, in world coordinates.
+    position: Vec3 = (0.0, 0.0, 0.0)
+    # Block length (along local x) and width (along local y), metres.
+    length: float = 0.114
+    width: float = 0.038
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        check_positive(fail, "length", self.length)
+        check_positive(fail, "width", self.width)
+
+
+@dataclass(frozen=True, kw_only=True)
+class GentleSine(_Article):
+    """Test article (a) of the texture-photogrammetry accuracy study: a gentle sine block."""
+
+    shape: Literal["gentle_sine"]
+    base_height: float = 0.030
+    # Peak-to-peak amplitude of the top surface, metres.
+    amplitude: float = 0.010
+    # Number of sine periods along the length.
+    periods: float = 1.0
+    samples: int = 256
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        check_positive(fail, "base_height", self.base_height)
+        check_positive(fail, "amplitude", self.amplitude)
+        check_positive(fail, "periods", self.periods)
+        if self.samples < 8:
+            fail("samples", f"must be >= 8, got {self.samples}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProtrudingSine(_Article):
+    """Test article (c): a protruding sine, peak-to-peak amplitude half the period by default."""
+
+    shape: Literal["protruding_sine"]
+    base_height: float = 0.025
+    period: float = 0.050
+    # Peak-to-peak amplitude; default period / 2 as in the study.
+    amplitude: float | None = None
+    samples: int = 512
+
+    @classmethod
+    def _coerce(cls, value: Any) -> Any:
+        # Fill the default amplitude (half the period) in, so the resolved scene shows it.
+        if isinstance(value, dict) and value.get("amplitude") is None:
+            period = value.get("period", 0.050)
+            if isinstance(period, (int, float)) and not isinstance(period, bool):
+                value = {**value, "amplitude": period / 2}
+        return value
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        check_positive(fail, "base_height", self.base_height)
+        check_positive(fail, "period", self.period)
+        check_positive(fail, "amplitude", self.amplitude)
+        if self.samples < 8:
+            fail("samples", f"must be >= 8, got {self.samples}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class AngularPlanes(_Article):
+    """Test article (b): a block of angular planes with one significant peak."""
+
+    shape: Literal["angular_planes"]
+    # Knots of the piecewise-planar top: (fraction of the length 0..1, height in metres).
+    profile: tuple[Vec2, ...] = DEFAULT_ANGULAR_PROFILE
+
+    def _check(self, fail) -> None:
+        super()._check(fail)
+        xs = [p[0] for p in self.profile]
+        if len(xs) < 2 or xs[0] != 0.0 or xs[-1] != 1.0 or any(b <= a for a, b in zip(xs, xs[1:])):
+            fail("profile", f"fractions must increase strictly from 0 to 1, got {xs}")
+        if any(not p[1] > 0 for p in self.profile):
+            fail("profile", f"heights must be > 0, got {[p[1] for p in self.profile]}")
+
+
+Object = Sphere | Plane | Box | Cylinder | Cone | Torus | MeshFile | GentleSine | ProtrudingSine | AngularPlanes

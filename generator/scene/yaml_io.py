@@ -1,0 +1,63 @@
+"""YAML files of the scene stage (scenes, pattern recipes): the one place that imports PyYAML.
+
+Reading refuses duplicate keys and reports the file and line of any problem as a UserError;
+writing gives the block style of the shipped scene files.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from generator.errors import UserError
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """A YAML loader that refuses duplicate keys (PyYAML silently keeps the last one)."""
+
+
+def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    own = set()
+    for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue  # `<<: *anchor` merges keys in; the mapping's own keys may override them
+        key = loader.construct_object(key_node, deep=deep)
+        if key in own:
+            mark = key_node.start_mark
+            raise UserError(f"line {mark.line + 1}: duplicate key {key!r}")
+        own.add(key)
+    loader.flatten_mapping(node)  # merged pairs first, own pairs after: the last one wins
+    mapping = {}
+    for key_node, value_node in node.value:
+        mapping[loader.construct_object(key_node, deep=deep)] = loader.construct_object(value_node, deep=deep)
+    return mapping
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Plain data of a YAML file; UserError naming the file and line on any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise UserError("file not found", file=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"cannot read the file: {exc}", file=str(path)) from None
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)
+    except UserError as exc:
+        raise UserError(exc.message, file=str(path)) from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise UserError(f"{where}YAML syntax error: {problem}", file=str(path)) from None
+
+
+def dump_yaml(data: Any) -> str:
+    """Plain data as YAML text: keys in their order, short lists inline, lines up to 100 characters."""
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
