@@ -8,7 +8,8 @@ import sys
 import numpy as np
 
 from generator.scene import config as cfg
-from generator.cameras.camera import CAMERA_PRESETS, PinholeCamera
+from generator.cameras.camera import PinholeCamera
+from generator.scene.intrinsics import CAMERA_PRESETS
 
 
 def _camera(K=None):

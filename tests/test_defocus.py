@@ -11,7 +11,7 @@ import yaml
 
 from generator.dataset import reader as dataset
 from generator.cameras.camera import PinholeCamera, ThinLens
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 from .test_projection import POINTS, _camera, _centroids
 
@@ -105,11 +105,11 @@ def test_focus_sequence(tmp_path, mitsuba, breathing):
     path = tmp_path / "focus.yaml"
     path.write_text(yaml.safe_dump(data))
     ds = dataset.load(render_dataset(path, tmp_path / "focus"))
-    shots = [s for s in ds.shots if s["camera"] != "focus_aif"]
-    focus = [s["focus_distance"] for s in shots]
+    shots = [s for s in ds.shots if s.camera != "focus_aif"]
+    focus = [s.focus_distance for s in shots]
     assert np.allclose(1 / np.array(focus), np.linspace(1 / 0.4, 1 / 0.8, 5))  # even in diopters
-    assert "focus_aif" in ds.cameras and ds.shot("focus_aif")["focus_distance"] is None
-    fx = [ds.cameras[s["camera"]].K[0, 0] for s in shots]
+    assert "focus_aif" in ds.cameras and ds.shot("focus_aif").focus_distance is None
+    fx = [ds.cameras[s.camera].K[0, 0] for s in shots]
     if breathing:
         v = [16e-3 * s / (s - 16e-3) for s in focus]
         assert np.allclose(fx, 320.0 * np.array(v) / 16e-3)  # the principal distance follows v = f·s/(s − f)

@@ -9,7 +9,7 @@ import numpy as np
 import yaml
 
 from generator.dataset import reader as dataset
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 COEFFS = [-0.25, 0.08, 0.001, -0.0005, 0.0]
 

@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 
 from generator.cameras import networks as nw
+from generator.cameras import pair_tables, pairs
 from generator.cameras.camera import PinholeCamera
 from generator.errors import UserError
+from generator.geometry3d import look_at
 
 TOL = 1e-9
 ORIGIN = (0.0, 0.0, 0.0)
@@ -26,7 +28,7 @@ ORIGIN = (0.0, 0.0, 0.0)
 def cam(cid: str, C, target=ORIGIN, f_px: float = 1000.0, size=(640, 480), R=None) -> PinholeCamera:
     C = np.asarray(C, dtype=float)
     K = np.array([[f_px, 0.0, (size[0] - 1) / 2], [0.0, f_px, (size[1] - 1) / 2], [0.0, 0.0, 1.0]])
-    return PinholeCamera(cid, size[0], size[1], K, nw.look_at(C, target) if R is None else R, C)
+    return PinholeCamera(cid, size[0], size[1], K, look_at(C, target) if R is None else R, C)
 
 
 # --- pair geometry -----------------------------------------------------------------------------
@@ -35,7 +37,7 @@ def cam(cid: str, C, target=ORIGIN, f_px: float = 1000.0, size=(640, 480), R=Non
 def test_symmetric_pair_intersection_angle():
     # B = 0.2 m at Z = 1 m, both looking at the target: 2·atan(B/2/Z) = 2·atan(0.1) = 11.421186°.
     a, b = cam("a", (-0.1, -1.0, 0.0)), cam("b", (0.1, -1.0, 0.0))
-    g = nw.pair_geometry(a, b, ORIGIN)
+    g = pairs.pair_geometry(a, b, ORIGIN)
     assert g.baseline_m == pytest.approx(0.2, abs=TOL)
     assert g.intersection_angle_deg == pytest.approx(11.421186275, abs=1e-8)
     assert g.intersection_angle_deg == pytest.approx(2 * math.degrees(math.atan(0.1 / 1.0)), abs=TOL)
@@ -45,9 +47,9 @@ def test_symmetric_pair_intersection_angle():
 
 
 def test_parallel_rig_camera_angle_is_zero_intersection_angle_is_not():
-    R = nw.look_at(ORIGIN, (0.0, 1.0, 0.0))
+    R = look_at(ORIGIN, (0.0, 1.0, 0.0))
     a, b = cam("a", (-0.1, -1.0, 0.0), R=R), cam("b", (0.1, -1.0, 0.0), R=R)
-    g = nw.pair_geometry(a, b, ORIGIN)
+    g = pairs.pair_geometry(a, b, ORIGIN)
     assert g.camera_angle_deg == pytest.approx(0.0, abs=1e-12)
     assert g.intersection_angle_deg == pytest.approx(11.421186275, abs=1e-8)
     assert g.depth_a_m == g.depth_b_m == pytest.approx(1.0, abs=TOL)  # stereo normal case: Z = D
@@ -57,30 +59,30 @@ def test_sigma_z_worked_example():
     # [W] eq. (3): p = 3.45 µm, f = 8 mm, Z = 1 m, B = 0.075 m, σ_d = 1/3 px:
     # σ_Z = 3.45e-6 · 1² / (8e-3 · 0.075) / 3 = 0.00575 / 3 = 1.916667 mm.
     expected = 1.9166666666666667e-3
-    assert nw.depth_precision(1.0, 0.075, 8e-3 / 3.45e-6, 1 / 3) == pytest.approx(expected, rel=1e-12)
+    assert pairs.depth_precision(1.0, 0.075, 8e-3 / 3.45e-6, 1 / 3) == pytest.approx(expected, rel=1e-12)
     (left, right), = nw.distance_sweep(ORIGIN, (0.0, 1.0, 0.0), distances=[1.0])
-    g = nw.pair_geometry(left, right, ORIGIN, pixel_pitch_um=3.45, focal_mm=8.0)
+    g = pairs.pair_geometry(left, right, ORIGIN, pixel_pitch_um=3.45, focal_mm=8.0)
     assert g.sigma_z_m == pytest.approx(expected, rel=1e-12)
     # The rig's K is built from the same f/p, so leaving them out gives the same number.
-    assert nw.pair_geometry(left, right, ORIGIN).sigma_z_m == pytest.approx(expected, rel=1e-12)
+    assert pairs.pair_geometry(left, right, ORIGIN).sigma_z_m == pytest.approx(expected, rel=1e-12)
 
 
 def test_gsd():
     # P = p·Z/f = 3.45e-6 · 1 / 8e-3 = 0.43125 mm per pixel ([W] Table 1's P).
     (left, right), = nw.distance_sweep(ORIGIN, (0.0, 1.0, 0.0), distances=[1.0])
-    g = nw.pair_geometry(left, right, ORIGIN, pixel_pitch_um=3.45, focal_mm=8.0)
+    g = pairs.pair_geometry(left, right, ORIGIN, pixel_pitch_um=3.45, focal_mm=8.0)
     assert g.gsd_m == g.gsd_a_m == pytest.approx(4.3125e-4, rel=1e-12)
     # From K: depth / f_px; a convergent camera at 2 m with f = 1000 px gives 2 mm per pixel.
-    g = nw.pair_geometry(cam("a", (-0.1, -2.0, 0.0)), cam("b", (0.1, -2.0, 0.0)), ORIGIN)
+    g = pairs.pair_geometry(cam("a", (-0.1, -2.0, 0.0)), cam("b", (0.1, -2.0, 0.0)), ORIGIN)
     assert g.gsd_a_m == pytest.approx(math.sqrt(4.01) / 1000, rel=1e-12)
     with pytest.raises(UserError):
-        nw.pair_geometry(left, right, ORIGIN, focal_mm=8.0)  # pitch missing
+        pairs.pair_geometry(left, right, ORIGIN, focal_mm=8.0)  # pitch missing
 
 
 def test_base_to_height_three_definitions():
     # T = 0, n = z; C_a = (−0.1, 0, 1), C_b = (0.3, 0, 1.2); b = (0.4, 0, 0.2), |b| = √0.2.
     C_a, C_b = (-0.1, 0.0, 1.0), (0.3, 0.0, 1.2)
-    simple, surface, camera, source = nw.base_to_height_ratios(C_a, C_b, ORIGIN, (0.0, 0.0, 1.0))
+    simple, surface, camera, source = pairs.base_to_height_ratios(C_a, C_b, ORIGIN, (0.0, 0.0, 1.0))
     # simple: |b| / mean(|h_a|, |h_b|) = √0.2 / ((√1.01 + √1.53)/2) = 0.398956
     assert simple == pytest.approx(math.sqrt(0.2) / ((math.sqrt(1.01) + math.sqrt(1.53)) / 2), rel=1e-12)
     assert simple == pytest.approx(0.398956, abs=1e-6)
@@ -93,7 +95,7 @@ def test_base_to_height_three_definitions():
 
 def test_base_to_height_staggered_pair():
     # [J]: staggered pairs "have a good base-to-height ratio but offer poor geometry".
-    simple, surface, camera, _ = nw.base_to_height_ratios((0, 0, 1.0), (0, 0, 2.0), ORIGIN, (0, 0, 1.0))
+    simple, surface, camera, _ = pairs.base_to_height_ratios((0, 0, 1.0), (0, 0, 2.0), ORIGIN, (0, 0, 1.0))
     assert simple == pytest.approx(1 / 1.5, rel=1e-12)
     assert surface == 0.0  # no base component along the surface
     assert camera == math.inf  # the target lies on the line between the cameras
@@ -102,13 +104,13 @@ def test_base_to_height_staggered_pair():
 def test_base_to_height_default_normal_is_the_bisector():
     # Symmetric pair at Z = 1 m, B = 0.2 m: the bisector is −y; surface ratio B/Z, camera ratio B/Z.
     a, b = cam("a", (-0.1, -1.0, 0.0)), cam("b", (0.1, -1.0, 0.0))
-    g = nw.pair_geometry(a, b, ORIGIN)
+    g = pairs.pair_geometry(a, b, ORIGIN)
     assert g.normal_source == "bisector"
     assert g.bh_surface == pytest.approx(0.2, rel=1e-12)
     assert g.bh_camera == pytest.approx(0.2, rel=1e-12)
     assert g.bh_simple == pytest.approx(0.2 / math.sqrt(1.01), rel=1e-12)
     # A tilted surface (normal 45° in the base plane) shortens the surface base by cos 45°.
-    tilted = nw.pair_geometry(a, b, ORIGIN, surface_normal=(1.0, -1.0, 0.0))
+    tilted = pairs.pair_geometry(a, b, ORIGIN, surface_normal=(1.0, -1.0, 0.0))
     # Explicitly: ĝ = (1, 1, 0)/√2; h_a = (−0.1, −1, 0): h·ĝ = −1.1/√2, |h⟂|² = 1.01 − 0.605 = 0.405;
     # h_b = (0.1, −1, 0): h·ĝ = −0.9/√2, |h⟂|² = 1.01 − 0.405 = 0.605. |b_s| = 0.2/√2.
     expected = (0.2 / math.sqrt(2)) / ((math.sqrt(0.405) + math.sqrt(0.605)) / 2)
@@ -127,37 +129,37 @@ def test_bins_on_hand_made_pairs():
         {"camera_angle_deg": 20.0, "intersection_angle_deg": 20.0, "bh_simple": math.inf},  # [15–30, >1.0]
         {"camera_angle_deg": math.nan, "intersection_angle_deg": 1.0, "bh_simple": 0.2},
     ]
-    bins = nw.bin_pairs(rows)
+    bins = pair_tables.bin_pairs(rows)
     expected = np.zeros((4, 5), int)
     expected[0, 0] = expected[1, 1] = expected[2, 3] = expected[3, 4] = expected[1, 4] = 1
     np.testing.assert_array_equal(bins.counts, expected)
     assert bins.unbinned == 1
     assert bins.angle_labels == ["0-15 deg", "15-30 deg", "30-45 deg", ">45 deg"]
     assert bins.ratio_labels == ["0-0.1", "0.1-0.3", "0.3-0.5", "0.5-1", ">1"]
-    by_intersection = nw.bin_pairs(rows, angle="intersection")
+    by_intersection = pair_tables.bin_pairs(rows, angle="intersection")
     assert by_intersection.counts[3].sum() == 2 and by_intersection.unbinned == 0
     assert "15-30 deg" in bins.to_text()
     with pytest.raises(UserError, match="ratio must be one of"):
-        nw.bin_pairs(rows, ratio="nope")
+        pair_tables.bin_pairs(rows, ratio="nope")
 
 
 def test_pair_table_and_writers(tmp_path):
     cams = {c.id: c for c in (cam("a", (-0.1, -1.0, 0.0)), cam("b", (0.1, -1.0, 0.0)), cam("c", (0.0, -1.0, 0.0)),
                               cam("d", (0.0, -2.0, 0.0)))}
-    rows = nw.pair_table(cams, ORIGIN)
+    rows = pairs.pair_table(cams, ORIGIN)
     assert [(r.camera_a, r.camera_b) for r in rows] == [("a", "b"), ("a", "c"), ("a", "d"), ("b", "c"),
                                                          ("b", "d"), ("c", "d")]
     staggered = rows[-1]  # c and d on one line through the target
     assert staggered.bh_camera == math.inf and staggered.intersection_angle_deg == pytest.approx(0.0, abs=1e-12)
-    bins = nw.bin_pairs(rows)
+    bins = pair_tables.bin_pairs(rows)
     assert bins.counts.sum() == 6
 
-    nw.write_table_csv(tmp_path / "pairs.csv", rows)
+    pair_tables.write_table_csv(tmp_path / "pairs.csv", rows)
     read = list(csv.DictReader((tmp_path / "pairs.csv").open()))
     assert len(read) == 6 and float(read[0]["intersection_angle_deg"]) == pytest.approx(11.421186275, abs=1e-8)
     assert read[-1]["bh_camera"] == "inf"
 
-    nw.write_table_json(tmp_path / "pairs.json", rows, bins=bins)
+    pair_tables.write_table_json(tmp_path / "pairs.json", rows, bins=bins)
     data = json.loads((tmp_path / "pairs.json").read_text())
     assert data["rows"][-1]["bh_camera"] is None  # +inf has no JSON form
     assert data["units"]["sigma_z_m"] == "m" and data["bins"][0]["counts"] == bins.counts.tolist()
@@ -177,7 +179,7 @@ def test_distance_sweep_reproduces_seed_table1(table):
     for (left, right), D, alpha, gsd_mm, sz_mm, sd in zip(rigs, *(table[k] for k in (
             "distance_m", "alpha_deg", "gsd_mm", "sigma_z_mm", "sigma_d_px"))):
         assert (left.width, left.height) == (2448, 2048)
-        g = nw.pair_geometry(left, right, ORIGIN, pixel_pitch_um=3.45, focal_mm=8.0, sigma_d_px=1.0)
+        g = pairs.pair_geometry(left, right, ORIGIN, pixel_pitch_um=3.45, focal_mm=8.0, sigma_d_px=1.0)
         assert g.baseline_m == pytest.approx(0.075, abs=TOL) and g.depth_m == pytest.approx(D, abs=TOL)
         assert g.intersection_angle_deg == pytest.approx(alpha, abs=0.05)
         assert g.gsd_m * 1e3 == pytest.approx(gsd_mm, abs=0.007)
@@ -187,7 +189,7 @@ def test_distance_sweep_reproduces_seed_table1(table):
 def test_distance_sweep_converge_and_ids():
     rigs = nw.distance_sweep((0.0, 0.0, 0.5), (1.0, 0.0, 0.0), distances=[0.7, 1.0], converge=True, prefix="d")
     assert [c.id for pair in rigs for c in pair] == ["d0_left", "d0_right", "d1_left", "d1_right"]
-    g = nw.pair_geometry(*rigs[0], (0.0, 0.0, 0.5))
+    g = pairs.pair_geometry(*rigs[0], (0.0, 0.0, 0.5))
     assert g.camera_angle_deg == pytest.approx(g.intersection_angle_deg, abs=1e-9)
     assert g.intersection_angle_deg == pytest.approx(2 * math.degrees(math.atan(0.0375 / 0.7)), abs=1e-9)
     # left is left: the left camera's centre projects left of the principal point in the right camera
@@ -201,14 +203,15 @@ def test_baseline_sweep_circle_keeps_distance():
     partners = nw.baseline_sweep(base, ORIGIN, angles_deg=angles, prefix="s")
     assert [p.id for p in partners] == [f"s{i}" for i in range(9)]
     for p, alpha in zip(partners, angles):
-        g = nw.pair_geometry(base, p, ORIGIN)
+        g = pairs.pair_geometry(base, p, ORIGIN)
         assert g.intersection_angle_deg == pytest.approx(alpha, abs=1e-9)
         assert g.distance_b_m == pytest.approx(0.81, abs=1e-12)
         assert g.baseline_m == pytest.approx(2 * 0.81 * math.sin(math.radians(alpha) / 2), abs=1e-12)
         assert p.world_to_camera(np.zeros((1, 3)))[0, :2] == pytest.approx([0, 0], abs=1e-12)  # looks at T
         assert base.world_to_camera(p.C[None])[0, 0] > 0  # positive: toward the base camera's +x
     by_baseline = nw.baseline_sweep(base, ORIGIN, baselines=[0.1, -0.3])
-    assert [nw.pair_geometry(base, p, ORIGIN).baseline_m for p in by_baseline] == pytest.approx([0.1, 0.3], abs=1e-12)
+    baselines = [pairs.pair_geometry(base, p, ORIGIN).baseline_m for p in by_baseline]
+    assert baselines == pytest.approx([0.1, 0.3], abs=1e-12)
     assert base.world_to_camera(by_baseline[1].C[None])[0, 0] < 0
     with pytest.raises(UserError, match="diameter"):
         nw.baseline_sweep(base, ORIGIN, baselines=[2.0])
@@ -221,7 +224,7 @@ def test_baseline_sweep_line():
     # An intersection angle along the line: offset s = Z·tan(α) for a target on the base's axis.
     p, = nw.baseline_sweep(base, ORIGIN, angles_deg=[20.0], path="line")
     np.testing.assert_allclose(p.C, [0.81 * math.tan(math.radians(20.0)), -0.81, 0.0], atol=1e-12)
-    assert nw.pair_geometry(base, p, ORIGIN).intersection_angle_deg == pytest.approx(20.0, abs=1e-9)
+    assert pairs.pair_geometry(base, p, ORIGIN).intersection_angle_deg == pytest.approx(20.0, abs=1e-9)
     up, = nw.baseline_sweep(base, ORIGIN, baselines=[0.1], path="line", axis="vertical")
     np.testing.assert_allclose(up.C, [0.0, -0.81, 0.1], atol=1e-12)  # vertical: image-up = world +z
 
@@ -230,7 +233,7 @@ def test_seed_table2_alpha_is_the_symmetric_relation_at_081m():
     # Documenting the seed: [W] Table 2's α follows 2·atan(B/(2·0.81 m)) within 0.2°.
     for B_mm, alpha in zip(nw.SEED_TABLE2["baseline_mm"], nw.SEED_TABLE2["alpha_deg"]):
         B = B_mm * 1e-3
-        g = nw.pair_geometry(cam("a", (-B / 2, -0.81, 0.0)), cam("b", (B / 2, -0.81, 0.0)), ORIGIN)
+        g = pairs.pair_geometry(cam("a", (-B / 2, -0.81, 0.0)), cam("b", (B / 2, -0.81, 0.0)), ORIGIN)
         assert g.intersection_angle_deg == pytest.approx(alpha, abs=0.2)
 
 
@@ -244,7 +247,7 @@ def test_panorama_distance_formula():
     assert Z == pytest.approx(math.sqrt(3 * 8 * 20 * 0.1 / 0.00345) * 1e-3, rel=1e-12)
     assert Z == pytest.approx(0.1179536, abs=1e-7)
     # It is eq. (3) solved for Z: putting Z back gives σ_Z.
-    assert nw.depth_precision(Z, 0.020, 8e-3 / 3.45e-6, 1 / 3) == pytest.approx(1e-4, rel=1e-12)
+    assert pairs.depth_precision(Z, 0.020, 8e-3 / 3.45e-6, 1 / 3) == pytest.approx(1e-4, rel=1e-12)
     Z_half_px = nw.panorama_distance(1e-4, 8.0, 3.45, 0.020, sigma_d_px=0.5)
     assert Z_half_px == pytest.approx(Z * math.sqrt(2 / 3), rel=1e-12)
 
@@ -292,13 +295,13 @@ def test_coverage():
 
 
 def test_import_does_not_load_mitsuba():
-    code = "import sys, generator.cameras.networks; print('mitsuba' in sys.modules)"
+    code = "import sys, generator.cameras.networks, generator.cameras.pair_tables; print('mitsuba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 
 
 def test_opposite_cameras_have_no_bisector_surface_ratio():
-    g = nw.pair_geometry(cam("a", (0.0, -1.0, 0.0)), cam("b", (0.0, 1.0, 0.0)), ORIGIN)
+    g = pairs.pair_geometry(cam("a", (0.0, -1.0, 0.0)), cam("b", (0.0, 1.0, 0.0)), ORIGIN)
     assert math.isnan(g.bh_surface) and g.intersection_angle_deg == pytest.approx(180.0)
     assert g.bh_camera == math.inf and g.bh_simple == pytest.approx(2.0)
-    assert nw.bin_pairs([g], ratio="surface").unbinned == 1
+    assert pair_tables.bin_pairs([g], ratio="surface").unbinned == 1

@@ -7,7 +7,7 @@ import pytest
 
 from generator.dataset import reader as dataset
 from generator import io
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 PW, PH = 40, 30  # projector pixels
 
@@ -47,11 +47,11 @@ def projected(tmp_path_factory, mitsuba):
 
 
 def test_manifest_lists_projector_and_pattern(projected):
-    shots = {s["id"]: s for s in projected.manifest["shots"]}
+    shots = {s.id: s for s in projected.manifest.shots}
     assert set(shots) == {"cam__white", "cam__ramp_u", "cam__ramp_v", "cam__keyonly"}
-    assert shots["cam__ramp_u"]["projector"]["id"] == "lcd" and shots["cam__ramp_u"]["lights"] == []
-    assert shots["cam__keyonly"]["projector"] is None and shots["cam__keyonly"]["lights"] == ["key"]
-    proj = io.read_json(projected.root / projected.manifest["projectors"]["lcd"]["file"])
+    assert shots["cam__ramp_u"].projector.id == "lcd" and shots["cam__ramp_u"].lights == ()
+    assert shots["cam__keyonly"].projector is None and shots["cam__keyonly"].lights == ("key",)
+    proj = io.read_json(projected.root / projected.manifest.projectors["lcd"].file)
     assert proj["K"] == [[60.0, 0.0, 17.3], [0.0, 68.0, 16.1], [0.0, 0.0, 1.0]]
 
 

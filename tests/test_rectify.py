@@ -16,9 +16,8 @@ from generator.cameras.rectify import (
     depth_from_disparity,
     disparity_from_depth,
     rectify_pair,
-    valid_region,
-    warp_image,
 )
+from generator.cameras.warp import valid_region, warp_image
 from generator.truth.masks import discontinuity_mask
 from generator.truth.stereo import nonocc_mask, occlusion_mask
 

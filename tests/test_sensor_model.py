@@ -9,10 +9,11 @@ import cv2
 import numpy as np
 import pytest
 
-from generator.sensor import model as sm
+from generator.cameras import distortion as dist
 from generator.errors import UserError
+from generator.scene import sensor as sc
 from generator.scene.schema import parse_dataclass, to_plain
-from generator.sensor.legacy import deliver_png16
+from generator.sensor import model as sm
 
 # Realistic lens (the issue's example): barrel, slight decentring.
 COEFFS = (-0.2, 0.05, 1e-3, -5e-4, 0.0)
@@ -35,7 +36,7 @@ def _flat(level: float, shape=(64, 64)) -> np.ndarray:
 def test_photon_transfer_line_matches_the_model(params):
     """Flat patches at 10 levels: var(DN) against mean(DN) − offset is a line whose slope is the
     gain (DN/e−) and whose intercept is (gain · read noise)² + 1/12 DN², within 5 %."""
-    config = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=0.0), encoding="raw", **params)
+    config = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=0.0), encoding="raw", **params)
     levels = np.array([0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.65, 0.8])  # fractions of full well
     rows = 96
     rgb = np.repeat(levels, rows)[:, None, None] * np.ones((1, 128, 3), dtype=np.float32)
@@ -56,7 +57,7 @@ def test_photon_transfer_line_matches_the_model(params):
 
 
 def test_saturation_holds_at_the_full_well():
-    config = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=0.0), encoding="raw", full_well=5000.0,
+    config = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=0.0), encoding="raw", full_well=5000.0,
                              read_noise=0.0, bit_depth=12)
     out = sm.deliver(_flat(3.0), config, seed=1)
     assert np.all(out.code_values == 4095)  # 3× the full well: every pixel saturated, no noise left
@@ -67,11 +68,21 @@ def test_saturation_holds_at_the_full_well():
 # Code values
 
 
+def _png16_reference(rgb: np.ndarray) -> tuple[np.ndarray, float]:
+    """The PNG of earlier versions, by its definition: (H, W, 3) float32 radiance scaled so that
+    the 99.9th percentile of the per-pixel maximum channel is 1, clipped to [0, 1], sRGB-encoded
+    (IEC 61966-2-1), rounded to 16 bit → (uint16 image, scale)."""
+    level = float(np.percentile(rgb.max(axis=-1), 99.9))
+    scale = 1.0 / level if level > 0 and np.isfinite(level) else 1.0
+    encoded = sm.srgb_encode(np.clip(rgb.astype(np.float64) * scale, 0.0, 1.0))
+    return np.round(encoded * 65535.0).astype(np.uint16), scale
+
+
 def test_ideal_sensor_is_todays_png16():
     rng = np.random.default_rng(3)
     rgb = (rng.random((40, 50, 3)) ** 3 * 2.0).astype(np.float32)
-    expected, scale = deliver_png16(rgb)
-    out = sm.deliver(rgb, sm.SensorConfig(), seed=0)
+    expected, scale = _png16_reference(rgb)
+    out = sm.deliver(rgb, sc.SensorConfig(), seed=0)
     assert out.image.dtype == np.uint16
     assert np.array_equal(out.image, expected) and out.scale == scale
 
@@ -82,11 +93,11 @@ def test_8bit_srgb_code_of_half_full_well():
     sRGB(0.5) = 1.055 · 0.5^(1/2.4) − 0.055 = 0.735357; × 255 = 187.52 → 188."""
     by_hand = round(255 * (1.055 * 0.5 ** (1 / 2.4) - 0.055))
     assert by_hand == 188
-    ideal = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=-1.0), bit_depth=8)
+    ideal = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=-1.0), bit_depth=8)
     out = sm.deliver(_flat(1.0), ideal, seed=0)
     assert out.image.dtype == np.uint8 and np.all(out.image == 188)
     # With noise and a dark offset: the ISP subtracts the black level; the median stays at 188.
-    noisy = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=-1.0), bit_depth=8, full_well=20000.0,
+    noisy = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=-1.0), bit_depth=8, full_well=20000.0,
                             read_noise=5.0, dark_offset=16.0)
     out = sm.deliver(_flat(1.0, (128, 128)), noisy, seed=0)
     assert np.median(out.image) == 188 and 0.5 < out.image.astype(float).std() < 1.5
@@ -94,14 +105,14 @@ def test_8bit_srgb_code_of_half_full_well():
 
 def test_linear_12bit_code_is_left_aligned():
     # ideal, offset 64: DN = 64 + 0.25 · (4095 − 64) = 1071.75 → 1072, stored 1072 · 16
-    config = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=-2.0), encoding="linear", bit_depth=12,
+    config = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=-2.0), encoding="linear", bit_depth=12,
                              dark_offset=64.0)
     out = sm.deliver(_flat(1.0), config, seed=0)
     assert out.image.dtype == np.uint16 and out.shift == 4
     assert np.all(out.code_values == 1072) and np.all(out.image == 1072 * 16)
     assert np.allclose(out.signal_dn, 1071.75) and out.electrons is None
     # with a real sensor: gain 1 DN/e−, 1000 e− → mean 1064 DN; noiseless reference exact
-    real = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=-2.0), encoding="raw", bit_depth=12,
+    real = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=-2.0), encoding="raw", bit_depth=12,
                            dark_offset=64.0, full_well=4000.0, gain=1.0, read_noise=2.0)
     out = sm.deliver(_flat(1.0, (128, 128)), real, seed=0)
     assert np.allclose(out.signal_dn, 1064.0) and np.allclose(out.electrons, 1000.0)
@@ -111,22 +122,22 @@ def test_linear_12bit_code_is_left_aligned():
 
 def test_percentile_exposure_level():
     rgb = np.linspace(0, 1, 1000, dtype=np.float32).reshape(10, 100, 1).repeat(3, axis=-1)
-    config = sm.SensorConfig(exposure=sm.PercentileExposure(percentile=50.0, level=0.25), encoding="linear")
+    config = sc.SensorConfig(exposure=sc.PercentileExposure(percentile=50.0, level=0.25), encoding="linear")
     out = sm.deliver(rgb, config, seed=0)
     assert out.scale == pytest.approx(0.25 / 0.5, rel=1e-6)
 
 
 def test_vignetting_cos4():
     K = np.array([[100.0, 0.0, 50.0], [0.0, 100.0, 20.0], [0, 0, 1]])
-    V = sm.vignetting_factor(sm.Cos4Vignetting(model="cos4"), K, 151, 41)
+    V = sm.vignetting_factor(sc.Cos4Vignetting(model="cos4"), K, 151, 41)
     assert V[20, 50] == 1.0 and V[20, 150] == pytest.approx(0.25)  # tan θ = 1: cos⁴ = 1/4
-    half = sm.vignetting_factor(sm.Cos4Vignetting(model="cos4", strength=0.5), K, 151, 41)
+    half = sm.vignetting_factor(sc.Cos4Vignetting(model="cos4", strength=0.5), K, 151, 41)
     assert half[20, 150] == pytest.approx(0.625)
-    config = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=-1.0), encoding="linear",
-                             vignetting=sm.Cos4Vignetting(model="cos4"))
+    config = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=-1.0), encoding="linear",
+                             vignetting=sc.Cos4Vignetting(model="cos4"))
     out = sm.deliver(_flat(1.0, (41, 151)), config, seed=0, K=K)
     assert out.signal_dn[20, 150, 1] / out.signal_dn[20, 50, 1] == pytest.approx(0.25)
-    radial = sm.vignetting_factor(sm.RadialVignetting(model="radial", coefficients=(-0.3, 0.05, 0.0)), K, 151, 41)
+    radial = sm.vignetting_factor(sc.RadialVignetting(model="radial", coefficients=(-0.3, 0.05, 0.0)), K, 151, 41)
     assert radial[20, 150] == pytest.approx(0.75)
     with pytest.raises(ValueError):
         sm.deliver(_flat(1.0), config, seed=0)  # vignetting needs K
@@ -140,7 +151,7 @@ def test_vignetting_cos4():
 def test_bayer_keeps_the_right_channel(pattern):
     rng = np.random.default_rng(5)
     rgb = rng.random((12, 10, 3)).astype(np.float32)
-    config = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=0.0), encoding="raw", full_well=10000.0,
+    config = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=0.0), encoding="raw", full_well=10000.0,
                              read_noise=3.0, bit_depth=14)
     full = sm.deliver(rgb, config, seed=11).code_values
     mosaic = sm.deliver(rgb, replace(config, bayer=pattern), seed=11).code_values
@@ -154,10 +165,10 @@ def test_bayer_keeps_the_right_channel(pattern):
 
 def test_demosaiced_outputs_of_a_flat_patch_stay_flat():
     for encoding in ("linear", "srgb"):
-        config = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=0.0), encoding=encoding, bayer="RGGB")
+        config = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=0.0), encoding=encoding, bayer="RGGB")
         out = sm.deliver(np.broadcast_to(np.float32([0.2, 0.5, 0.8]), (9, 11, 3)).copy(), config, seed=0)
         plain = sm.deliver(np.broadcast_to(np.float32([0.2, 0.5, 0.8]), (9, 11, 3)).copy(),
-                           sm.SensorConfig(exposure=config.exposure, encoding=encoding), seed=0)
+                           sc.SensorConfig(exposure=config.exposure, encoding=encoding), seed=0)
         assert out.image.shape == (9, 11, 3) and np.array_equal(out.image, plain.image)
 
 
@@ -166,7 +177,7 @@ def test_demosaiced_outputs_of_a_flat_patch_stay_flat():
 
 
 def test_noise_is_deterministic_from_the_seed():
-    config = sm.SensorConfig(full_well=8000.0, read_noise=6.0, dark_offset=32.0, bit_depth=12, encoding="raw")
+    config = sc.SensorConfig(full_well=8000.0, read_noise=6.0, dark_offset=32.0, bit_depth=12, encoding="raw")
     rgb = np.random.default_rng(0).random((32, 32, 3)).astype(np.float32)
     a, b = sm.deliver(rgb, config, seed=42), sm.deliver(rgb, config, seed=42)
     assert np.array_equal(a.image, b.image)
@@ -180,18 +191,18 @@ def test_config_parses_and_round_trips():
     data = {"exposure": {"mode": "ev", "ev": -1.5}, "full_well": 20000, "read_noise": 3, "dark_offset": 64,
             "bit_depth": 12, "encoding": "raw", "bayer": "RGGB", "raw_camera": "Nikon 5100 (NPL)",
             "vignetting": {"model": "cos4", "strength": 0.7}, "distortion": list(COEFFS), "oversample": 2}
-    config = parse_dataclass(sm.SensorConfig, data, "sensor")
-    assert config.exposure == sm.EVExposure(mode="ev", ev=-1.5) and config.distortion == COEFFS
-    assert parse_dataclass(sm.SensorConfig, to_plain(config), "sensor") == config
-    assert parse_dataclass(sm.SensorConfig, {}, "sensor") == sm.IDEAL_SENSOR
-    assert to_plain(sm.IDEAL_SENSOR)["exposure"] == {"mode": "percentile", "percentile": 99.9, "level": 1.0}
+    config = parse_dataclass(sc.SensorConfig, data, "sensor")
+    assert config.exposure == sc.EVExposure(mode="ev", ev=-1.5) and config.distortion == COEFFS
+    assert parse_dataclass(sc.SensorConfig, to_plain(config), "sensor") == config
+    assert parse_dataclass(sc.SensorConfig, {}, "sensor") == sc.IDEAL_SENSOR
+    assert to_plain(sc.IDEAL_SENSOR)["exposure"] == {"mode": "percentile", "percentile": 99.9, "level": 1.0}
     bad = [({"read_noise": 2.0}, "sensor.read_noise"), ({"bit_depth": 10}, "sensor.bit_depth"),
            ({"exposure": {"mode": "ev"}}, "sensor.exposure"), ({"bayer": "RGBG"}, "sensor.bayer"),
            ({"dark_offset": 300, "bit_depth": 8}, "sensor.dark_offset"), ({"gian": 1}, "sensor"),
            ({"raw_camera": "Nikon 5100 (NPL)"}, "sensor.raw_camera"), ({"distortion": [0.1, 0.0]}, "sensor.distortion")]
     for value, path in bad:
         with pytest.raises(UserError) as err:
-            parse_dataclass(sm.SensorConfig, value, "sensor")
+            parse_dataclass(sc.SensorConfig, value, "sensor")
         assert err.value.path == path, (value, err.value)
 
 
@@ -203,7 +214,7 @@ def test_raw_camera_matrix():
         M = sm.camera_rgb_matrix(name)
         assert (M @ np.ones(3)).max() == pytest.approx(1.0) and np.linalg.cond(M) < 50
     M = sm.camera_rgb_matrix("Nikon 5100 (NPL)")
-    config = sm.SensorConfig(exposure=sm.EVExposure(mode="ev", ev=0.0), encoding="raw",
+    config = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=0.0), encoding="raw",
                              raw_camera="Nikon 5100 (NPL)")
     out = sm.deliver(_flat(0.5, (4, 4)), config, seed=0)
     assert np.allclose(out.signal_dn[0, 0], 65535 * 0.5 * M.sum(axis=1), rtol=1e-6)
@@ -221,7 +232,7 @@ def test_distort_points_is_opencv():
     K = _K()
     rng = np.random.default_rng(1)
     xy = rng.uniform(-0.7, 0.7, (500, 2))
-    uv = sm.normalised_to_pixels(sm.distort_points(xy, COEFFS), K)
+    uv = dist.normalised_to_pixels(dist.distort_points(xy, COEFFS), K)
     points = np.concatenate([xy, np.ones((500, 1))], axis=-1)
     ref, _ = cv2.projectPoints(points, np.zeros(3), np.zeros(3), K, np.array(COEFFS))
     assert np.abs(uv - ref[:, 0]).max() < 1e-9
@@ -231,14 +242,14 @@ def test_distortion_round_trips_over_the_whole_image():
     width, height = 640, 480
     K = _K(width, height)
     f = K[0, 0]
-    rays = sm.distorted_pixel_rays(K, COEFFS, width, height)  # undistort every pixel centre
+    rays = dist.distorted_pixel_rays(K, COEFFS, width, height)  # undistort every pixel centre
     v, u = np.mgrid[0:height, 0:width].astype(np.float64)
-    back = sm.normalised_to_pixels(sm.distort_points(rays[..., :2], COEFFS), K)
+    back = dist.normalised_to_pixels(dist.distort_points(rays[..., :2], COEFFS), K)
     err_ud = np.hypot(back[..., 0] - u, back[..., 1] - v).max()  # undistort → distort, px
     # distort → undistort: a regular grid of undistorted points over the whole image's field
     lo, hi = rays[..., :2].reshape(-1, 2).min(axis=0), rays[..., :2].reshape(-1, 2).max(axis=0)
     xy = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 641), np.linspace(lo[1], hi[1], 481)), axis=-1)
-    again = sm.undistort_points(sm.distort_points(xy, COEFFS), COEFFS)
+    again = dist.undistort_points(dist.distort_points(xy, COEFFS), COEFFS)
     err_du = (np.hypot(*(again - xy).reshape(-1, 2).T) * f).max()
     assert err_ud < 0.01 and err_du < 0.01
     assert err_ud < 1e-8 and err_du < 1e-8  # Newton converges to 1e-12 in normalised units
@@ -249,18 +260,18 @@ def test_distortion_round_trips_over_the_whole_image():
 
 def test_folding_distortion_is_refused():
     with pytest.raises(UserError, match="not invertible"):
-        sm.distorted_pixel_rays(_K(), (-1.0, 0.0, 0.0, 0.0, 0.0), 640, 480)  # folds at r = 0.577 < 0.8
+        dist.distorted_pixel_rays(_K(), (-1.0, 0.0, 0.0, 0.0, 0.0), 640, 480)  # folds at r = 0.577 < 0.8
 
 
 def test_oversampled_camera_without_distortion_aligns_pixel_edges():
     K = np.array([[150.0, 0.0, 79.5], [0.0, 150.0, 59.5], [0, 0, 1]])
-    K_over, (w, h) = sm.oversampled_camera(K, 160, 120, (0.0, 0.0, 0.0, 0.0, 0.0), 3)
+    K_over, (w, h) = dist.oversampled_camera(K, 160, 120, (0.0, 0.0, 0.0, 0.0, 0.0), 3)
     mx, my = K_over[0, 2] - (3 * 80 - 0.5), K_over[1, 2] - (3 * 60 - 0.5)
     assert mx == int(mx) and my == int(my) and mx >= 1 and my >= 1
     assert w >= 480 + 2 * mx and h >= 360 + 2 * my
     rng = np.random.default_rng(2)
     over = rng.random((h, w, 2))
-    out = sm.resample_to_distorted(over, K_over, K, (0.0, 0.0, 0.0, 0.0, 0.0), (160, 120), 3)
+    out = dist.resample_to_distorted(over, K_over, K, (0.0, 0.0, 0.0, 0.0, 0.0), (160, 120), 3)
     mx, my = int(mx), int(my)
     box = over[my : my + 360, mx : mx + 480].reshape(120, 3, 160, 3, 2).mean(axis=(1, 3))
     assert np.abs(out - box).max() < 1e-6  # an exact box average
@@ -271,18 +282,18 @@ def test_resample_lands_features_where_distort_points_says():
     pinhole image, resampled through the distortion: centroids within 0.05 px of distort_points."""
     width, height, factor = 160, 120, 3
     K = np.array([[150.0, 0.0, 82.3], [0.0, 148.0, 57.6], [0, 0, 1]])  # off-centre, fx ≠ fy
-    K_over, (w_over, h_over) = sm.oversampled_camera(K, width, height, COEFFS, factor)
+    K_over, (w_over, h_over) = dist.oversampled_camera(K, width, height, COEFFS, factor)
     # spot centres: a grid over the image, given as distorted pixels → their undistorted rays
     gu, gv = np.meshgrid(np.linspace(12, width - 13, 6), np.linspace(12, height - 13, 5))
-    xy_spots = sm.undistort_points(sm.pixels_to_normalised(np.stack([gu.ravel(), gv.ravel()], -1), K), COEFFS)
+    xy_spots = dist.undistort_points(dist.pixels_to_normalised(np.stack([gu.ravel(), gv.ravel()], -1), K), COEFFS)
     sigma = 1.2 / 150.0  # 1.2 output px, normalised
     vo, uo = np.mgrid[0:h_over, 0:w_over].astype(np.float64)
-    xy_over = sm.pixels_to_normalised(np.stack([uo, vo], -1), K_over)
+    xy_over = dist.pixels_to_normalised(np.stack([uo, vo], -1), K_over)
     over = np.zeros((h_over, w_over))
     for x, y in xy_spots:
         over += np.exp(-((xy_over[..., 0] - x) ** 2 + (xy_over[..., 1] - y) ** 2) / (2 * sigma**2))
-    image = sm.resample_to_distorted(over, K_over, K, COEFFS, (width, height), factor)
-    predicted = sm.normalised_to_pixels(sm.distort_points(xy_spots, COEFFS), K)
+    image = dist.resample_to_distorted(over, K_over, K, COEFFS, (width, height), factor)
+    predicted = dist.normalised_to_pixels(dist.distort_points(xy_spots, COEFFS), K)
     errors = []
     v, u = np.mgrid[0:height, 0:width].astype(np.float64)
     for pu, pv in predicted:
@@ -294,6 +305,6 @@ def test_resample_lands_features_where_distort_points_says():
 
 
 def test_distortion_json():
-    entry = sm.distortion_json(COEFFS)
+    entry = dist.distortion_json(COEFFS)
     assert entry["model"] == "opencv" and entry["coefficients"] == list(COEFFS)
-    assert sm.distortion_json(None) == {"model": "none", "coefficients": []}
+    assert dist.distortion_json(None) == {"model": "none", "coefficients": []}

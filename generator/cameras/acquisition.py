@@ -11,16 +11,19 @@ A Shot is one image: a camera × a lighting condition × a projector pattern fra
 
 from __future__ import annotations
 
+import math
 import re
 import zlib
-
-import numpy as np
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from generator.scene import config as cfg
-from generator.cameras.camera import PinholeCamera
+import numpy as np
+
+from generator.cameras import networks
+from generator.cameras.camera import PinholeCamera, ThinLens
 from generator.errors import UserError
+from generator.geometry3d import WORLD_UP, axis_angle_rotation, look_at
+from generator.scene import config as cfg
 
 
 @dataclass(frozen=True)
@@ -80,85 +83,118 @@ _SAFE_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,199}$")
 FramesOf = Callable[[str, str], Sequence[Frame]]  # (projector id, pattern) → frames
 
 
-def _rotation(axis, degrees: float) -> np.ndarray:
-    """(3, 3) rotation by ``degrees`` about unit ``axis`` (right-hand rule), Rodrigues' formula."""
-    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    a = np.radians(degrees)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * K @ K
-
-
-def _look_at(C: np.ndarray, target, up) -> np.ndarray:
-    return cfg.Pose(position=tuple(C), look_at=tuple(target), up=tuple(up)).world_to_camera()[0]
-
-
 def block_cameras(block: cfg.Block) -> dict[str, PinholeCamera]:
     """The cameras of an acquisition block, by id, in their order."""
-    from generator.cameras import networks
+    return dict(_BLOCK_CAMERAS[type(block)](block))
 
-    if isinstance(block, cfg.DistanceSweepBlock):
-        rigs = networks.distance_sweep(block.target, block.direction, block.distances, block.rig_baseline,
-                                       block.focal_mm, block.pixel_pitch_um, tuple(block.resolution),
-                                       converge=block.converge, prefix=f"{block.id}_")
-        return {c.id: c.scaled(block.preview_scale) if block.preview_scale != 1 else c for pair in rigs for c in pair}
-    if isinstance(block, cfg.PanoramaBlock):
-        plan = panorama_plan(block)  # planned at the full sensor; a preview only resamples the images
-        return {c.id: c.scaled(block.preview_scale) if block.preview_scale != 1 else c for c in plan.cameras}
+
+def _previewed(block, cams) -> list[tuple[str, PinholeCamera]]:
+    """Planned at the full sensor; a preview only resamples the images."""
+    return [(c.id, c.scaled(block.preview_scale) if block.preview_scale != 1 else c) for c in cams]
+
+
+def _distance_sweep_cameras(block: cfg.DistanceSweepBlock) -> list[tuple[str, PinholeCamera]]:
+    rigs = networks.distance_sweep(block.target, block.direction, block.distances, block.rig_baseline,
+                                   block.focal_mm, block.pixel_pitch_um, tuple(block.resolution),
+                                   converge=block.converge, prefix=f"{block.id}_")
+    return _previewed(block, [c for pair in rigs for c in pair])
+
+
+def _panorama_cameras(block: cfg.PanoramaBlock) -> list[tuple[str, PinholeCamera]]:
+    return _previewed(block, panorama_plan(block).cameras)
+
+
+def _camera_maker(block) -> Callable[..., tuple[str, PinholeCamera]]:
+    """``cam(id, R, C[, K, lens])``: a camera with the block's intrinsics and distortion."""
     intr = block.intrinsics.explicit()
-    K = intr.matrix
     dist = tuple(block.sensor.distortion) if block.sensor.distortion is not None else None
 
-    def cam(cid: str, R: np.ndarray, C: np.ndarray) -> tuple[str, PinholeCamera]:
-        return cid, PinholeCamera(cid, intr.width, intr.height, K, np.asarray(R, float), np.asarray(C, float),
-                                  None, dist)
+    def cam(cid: str, R: np.ndarray, C: np.ndarray, K: np.ndarray | None = None,
+            lens: ThinLens | None = None) -> tuple[str, PinholeCamera]:
+        return cid, PinholeCamera(cid, intr.width, intr.height, intr.matrix if K is None else K,
+                                  np.asarray(R, float), np.asarray(C, float), lens, dist)
 
-    out: list[tuple[str, PinholeCamera]] = []
-    if isinstance(block, cfg.StationsBlock):
-        out = [cam(f"{block.id}_{i:02d}", *p.world_to_camera()) for i, p in enumerate(block.poses)]
-    elif isinstance(block, cfg.LinearBlock):
-        R, C = block.start.world_to_camera()
-        d = np.asarray(block.direction, float) if block.direction is not None else R[0]
-        d = d / np.linalg.norm(d)
-        out = [cam(f"{block.id}_{i:02d}", R, C + i * block.step * d) for i in range(block.count)]
-    elif isinstance(block, cfg.TripletBlock):
-        R, C = block.center.world_to_camera()
-        b_h, b_v = block.baselines
-        centres = {"left": C - b_h * R[0], "center": C, "top": C - b_v * R[1]}  # y is image-down
-        up = block.center.up if block.center.up is not None else (0.0, 0.0, 1.0)
-        for name, Ci in centres.items():
-            Ri = _look_at(Ci, block.center.look_at, up) if block.convergent else R
-            out.append(cam(f"{block.id}_{name}", Ri, Ci))
-    elif isinstance(block, cfg.TurntableBlock):
-        R, C = block.camera.world_to_camera()
-        a = np.asarray(block.axis_point, float)
-        for k in range(block.steps):
-            Q = _rotation(block.axis, k * block.step_deg)  # the objects' rotation at step k
-            out.append(cam(f"{block.id}_{k:02d}", R @ Q, a + Q.T @ (C - a)))
-    elif isinstance(block, cfg.PhotometricBlock):
-        out = [cam(f"{block.id}_cam", *block.pose.world_to_camera())]
-    elif isinstance(block, cfg.FocusSequenceBlock):
-        from generator.cameras.camera import ThinLens
+    return cam
 
-        R, C = block.pose.world_to_camera()
-        for k, focus in enumerate(focus_distances(block)):
-            lens = ThinLens(block.focal_mm, block.f_number, float(focus), block.pixel_pitch_um)
-            Kk = K.copy()
-            if block.breathing:  # the principal distance follows the focus: v = f·s/(s − f)
-                # the block's K is the lens focused at infinity (principal distance f); scaling it by
-                # v/f keeps a preview (--resolution-scale) consistent with the full sensor
-                Kk[0, 0] *= lens.image_distance / (block.focal_mm * 1e-3)
-                Kk[1, 1] *= lens.image_distance / (block.focal_mm * 1e-3)
-            cid = f"{block.id}_{k:02d}"
-            out.append((cid, PinholeCamera(cid, intr.width, intr.height, Kk, R, C, lens, dist)))
-        if block.all_in_focus:
-            out.append(cam(f"{block.id}_aif", R, C))
-    elif isinstance(block, cfg.BaselineSweepBlock):
-        base = PinholeCamera(f"{block.id}_base", intr.width, intr.height, K, *block.base.world_to_camera())
-        partners = networks.baseline_sweep(base, sweep_target(block), baselines=block.baselines,
-                                           angles_deg=block.angles_deg, axis=block.axis, path=block.path,
-                                           prefix=f"{block.id}_b")
-        out = [(base.id, base)] + [(c.id, c) for c in partners]
-    return dict(out)
+
+def _stations_cameras(block: cfg.StationsBlock) -> list[tuple[str, PinholeCamera]]:
+    cam = _camera_maker(block)
+    return [cam(f"{block.id}_{i:02d}", *p.world_to_camera()) for i, p in enumerate(block.poses)]
+
+
+def _linear_cameras(block: cfg.LinearBlock) -> list[tuple[str, PinholeCamera]]:
+    cam = _camera_maker(block)
+    R, C = block.start.world_to_camera()
+    d = np.asarray(block.direction, float) if block.direction is not None else R[0]
+    d = d / np.linalg.norm(d)
+    return [cam(f"{block.id}_{i:02d}", R, C + i * block.step * d) for i in range(block.count)]
+
+
+def _triplet_cameras(block: cfg.TripletBlock) -> list[tuple[str, PinholeCamera]]:
+    cam = _camera_maker(block)
+    R, C = block.center.world_to_camera()
+    b_h, b_v = block.baselines
+    centres = {"left": C - b_h * R[0], "center": C, "top": C - b_v * R[1]}  # y is image-down
+    up = block.center.up if block.center.up is not None else WORLD_UP
+    return [cam(f"{block.id}_{name}", look_at(Ci, block.center.look_at, up) if block.convergent else R, Ci)
+            for name, Ci in centres.items()]
+
+
+def _turntable_cameras(block: cfg.TurntableBlock) -> list[tuple[str, PinholeCamera]]:
+    cam = _camera_maker(block)
+    R, C = block.camera.world_to_camera()
+    a = np.asarray(block.axis_point, float)
+    out = []
+    for k in range(block.steps):
+        Q = axis_angle_rotation(block.axis, math.radians(k * block.step_deg))  # the objects' rotation at step k
+        out.append(cam(f"{block.id}_{k:02d}", R @ Q, a + Q.T @ (C - a)))
+    return out
+
+
+def _photometric_cameras(block: cfg.PhotometricBlock) -> list[tuple[str, PinholeCamera]]:
+    return [_camera_maker(block)(f"{block.id}_cam", *block.pose.world_to_camera())]
+
+
+def _focus_sequence_cameras(block: cfg.FocusSequenceBlock) -> list[tuple[str, PinholeCamera]]:
+    cam = _camera_maker(block)
+    K = block.intrinsics.explicit().matrix
+    R, C = block.pose.world_to_camera()
+    out = []
+    for k, focus in enumerate(focus_distances(block)):
+        lens = ThinLens(block.focal_mm, block.f_number, float(focus), block.pixel_pitch_um)
+        Kk = K.copy()
+        if block.breathing:  # the principal distance follows the focus: v = f·s/(s − f)
+            # the block's K is the lens focused at infinity (principal distance f); scaling it by
+            # v/f keeps a preview (--resolution-scale) consistent with the full sensor
+            Kk[0, 0] *= lens.image_distance / (block.focal_mm * 1e-3)
+            Kk[1, 1] *= lens.image_distance / (block.focal_mm * 1e-3)
+        out.append(cam(f"{block.id}_{k:02d}", R, C, Kk, lens))
+    if block.all_in_focus:
+        out.append(cam(f"{block.id}_aif", R, C))
+    return out
+
+
+def _baseline_sweep_cameras(block: cfg.BaselineSweepBlock) -> list[tuple[str, PinholeCamera]]:
+    intr = block.intrinsics.explicit()
+    base = PinholeCamera(f"{block.id}_base", intr.width, intr.height, intr.matrix, *block.base.world_to_camera())
+    partners = networks.baseline_sweep(base, sweep_target(block), baselines=block.baselines,
+                                       angles_deg=block.angles_deg, axis=block.axis, path=block.path,
+                                       prefix=f"{block.id}_b")
+    return [(base.id, base)] + [(c.id, c) for c in partners]
+
+
+#: Block type → its cameras as (id, camera) pairs, in order.
+_BLOCK_CAMERAS: dict[type, Callable[..., list[tuple[str, PinholeCamera]]]] = {
+    cfg.DistanceSweepBlock: _distance_sweep_cameras,
+    cfg.PanoramaBlock: _panorama_cameras,
+    cfg.StationsBlock: _stations_cameras,
+    cfg.LinearBlock: _linear_cameras,
+    cfg.TripletBlock: _triplet_cameras,
+    cfg.TurntableBlock: _turntable_cameras,
+    cfg.PhotometricBlock: _photometric_cameras,
+    cfg.FocusSequenceBlock: _focus_sequence_cameras,
+    cfg.BaselineSweepBlock: _baseline_sweep_cameras,
+}
 
 
 def focus_distances(block: cfg.FocusSequenceBlock) -> np.ndarray:
@@ -175,9 +211,8 @@ def sweep_target(block) -> np.ndarray:
     return np.asarray(block.base.look_at, dtype=float)
 
 
-def panorama_plan(block: cfg.PanoramaBlock):
-    from generator.cameras import networks
-
+def panorama_plan(block: cfg.PanoramaBlock) -> networks.PanoramaPlan:
+    """The block's "one panorama each step" plan, at the full sensor."""
     return networks.panorama_steps(block.sigma_z, block.focal_mm, block.pixel_pitch_um, block.step,
                                    block.object_width, block.rings, center=block.center,
                                    object_height=block.object_height, resolution=tuple(block.resolution),
@@ -194,41 +229,19 @@ def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
     projectors = {p.id: PinholeCamera.from_config(p) for p in scene.projectors}
     all_lights = tuple(light.id for light in scene.lights)
     ambient = tuple(light.id for light in scene.lights if isinstance(light, cfg.AmbientLight))
-    shots: list[Shot] = []
 
     def frames(pid: str, pattern: str) -> Sequence[Frame]:
         if frames_of is None:
             raise UserError("projector patterns need a pattern loader")  # a caller bug, not user input
         return frames_of(pid, pattern)
 
-    def add(cam_ids, groups, block: str, default_lights, default_projector, objects=None) -> None:
+    def shots_of(cam_ids, groups, block: str, lights, projector, objects=None) -> list[Shot]:
         if groups is None:
-            for cid in cam_ids:
-                if default_projector is None:
-                    shots.append(Shot(id=cid, camera=cid, block=block, lights=default_lights, objects=objects))
-                    continue
-                fs = frames(default_projector.id, default_projector.pattern)
-                for f in fs:
-                    shots.append(Shot(id=cid if len(fs) == 1 else f"{cid}__{f.id}", camera=cid, block=block,
-                                      lights=default_lights, projector=default_projector.id,
-                                      pattern=default_projector.pattern, frame=f, objects=objects))
-            return
-        for group in groups:
-            lights = default_lights if group.lights is None else tuple(group.lights)
-            for cid in group.cameras or cam_ids:
-                if group.projector is None:
-                    shots.append(Shot(id=f"{cid}__{group.id}", camera=cid, block=block if block != "cameras"
-                                      else group.id, lights=lights, objects=objects))
-                    continue
-                projector = next(p for p in scene.projectors if p.id == group.projector)
-                for pattern in group.patterns or (group.pattern or projector.pattern,):
-                    for f in frames(projector.id, pattern):
-                        shots.append(Shot(id=f"{cid}__{f.id}", camera=cid, block=block if block != "cameras"
-                                          else group.id, lights=lights, projector=projector.id, pattern=pattern,
-                                          frame=f, objects=objects))
+            return _default_shots(cam_ids, block, lights, projector, objects, frames)
+        return _group_shots(cam_ids, groups, block, lights, scene.projectors, objects, frames)
 
     first_projector = scene.projectors[0] if scene.projectors else None
-    add(tuple(cameras), scene.shots, "cameras", all_lights, first_projector)
+    shots = shots_of(tuple(cameras), scene.shots, "cameras", all_lights, first_projector)
     for b, block in enumerate(scene.acquisition):
         new = block_cameras(block)
         for cid in new:
@@ -238,24 +251,66 @@ def expand(scene: cfg.Scene, frames_of: FramesOf | None = None
         if isinstance(block, cfg.PhotometricBlock):
             (cid,) = new
             point = block.lights or tuple(light.id for light in scene.lights if isinstance(light, cfg.PointLight))
-            for lid in point:
-                shots.append(Shot(id=f"{cid}__{lid}", camera=cid, block=block.id, lights=(lid, *block.ambient)))
+            shots += [Shot(id=f"{cid}__{lid}", camera=cid, block=block.id, lights=(lid, *block.ambient))
+                      for lid in point]
         elif isinstance(block, cfg.TurntableBlock):
             projector = first_projector if block.projector_follows else None
             objects = tuple(block.objects) if block.objects is not None else None
-            add(tuple(new), block.shots, block.id, ambient, projector, objects)
+            shots += shots_of(tuple(new), block.shots, block.id, ambient, projector, objects)
         else:
-            add(tuple(new), block.shots, block.id, all_lights, first_projector)
+            shots += shots_of(tuple(new), block.shots, block.id, all_lights, first_projector)
+    _check_shot_ids(shots)
+    return cameras, projectors, shots
+
+
+def _default_shots(cam_ids, block: str, lights: tuple[str, ...], projector, objects,
+                   frames: FramesOf) -> list[Shot]:
+    """No shot groups: one shot per camera (per frame of the projector's own pattern), all ``lights`` on."""
+    shots = []
+    for cid in cam_ids:
+        if projector is None:
+            shots.append(Shot(id=cid, camera=cid, block=block, lights=lights, objects=objects))
+            continue
+        fs = frames(projector.id, projector.pattern)
+        for f in fs:
+            shots.append(Shot(id=cid if len(fs) == 1 else f"{cid}__{f.id}", camera=cid, block=block,
+                              lights=lights, projector=projector.id, pattern=projector.pattern, frame=f,
+                              objects=objects))
+    return shots
+
+
+def _group_shots(cam_ids, groups, block: str, default_lights: tuple[str, ...], scene_projectors, objects,
+                 frames: FramesOf) -> list[Shot]:
+    """Shot groups: per group and camera, one shot per frame of each of its patterns, or one
+    ``<camera>__<group id>`` with the projector off. The scene's own cameras take the group id as block."""
+    shots = []
+    for group in groups:
+        lights = default_lights if group.lights is None else tuple(group.lights)
+        group_block = block if block != "cameras" else group.id
+        for cid in group.cameras or cam_ids:
+            if group.projector is None:
+                shots.append(Shot(id=f"{cid}__{group.id}", camera=cid, block=group_block, lights=lights,
+                                  objects=objects))
+                continue
+            projector = next(p for p in scene_projectors if p.id == group.projector)
+            for pattern in group.patterns or (group.pattern or projector.pattern,):
+                for f in frames(projector.id, pattern):
+                    shots.append(Shot(id=f"{cid}__{f.id}", camera=cid, block=group_block, lights=lights,
+                                      projector=projector.id, pattern=pattern, frame=f, objects=objects))
+    return shots
+
+
+def _check_shot_ids(shots: Sequence[Shot]) -> None:
+    """Shot ids become file names (images/<id>.exr): each must be safe and unique."""
     seen: dict[str, Shot] = {}
     for s in shots:
-        if not _SAFE_ID.match(s.id):  # shot ids become file names: images/<id>.exr
+        if not _SAFE_ID.match(s.id):
             raise UserError(f"shot id {s.id!r} (from pattern {s.pattern!r}) is not a safe file name: use letters, "
                             "digits, '_', '-', '.' in pattern and image file names", path="shots")
         if s.id in seen:
             raise UserError(f"two shots get the id {s.id!r} (groups {seen[s.id].block!r} and {s.block!r}): "
                             "give the groups different patterns or cameras", path="shots")
         seen[s.id] = s
-    return cameras, projectors, shots
 
 
 def render_units(shots: Sequence[Shot], packable: Callable[[Shot], bool], pack: bool = True) -> list[tuple[Shot, ...]]:

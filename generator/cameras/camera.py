@@ -11,35 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from generator.scene.config import CameraConfig, Intrinsics
-
-
-def _benchmark_full() -> Intrinsics:
-    """The ISPRS benchmark camera at its original resolution (Canon EOS-1D Mark II).
-
-    The slides give 3504×2336 px on a 28.7×19.1 mm sensor with a 50 mm lens, "scaled and
-    cropped to 1360×904" with principal distance 2909.1 px and principal point
-    (748.4, 408.7). The 50 mm lens at 28.7/3504 mm per pixel gives f = 6104.5 px, so the
-    delivered images are the originals scaled by s = 2909.1/6104.5 and cropped. The crop
-    offset is not published: we assume a centred crop and map the principal point back.
-    """
-    pitch_mm = 28.7 / 3504
-    f_full = 50.0 / pitch_mm
-    s = 2909.1 / f_full
-    crop_x = (3504 - 1360 / s) / 2  # left edge of the crop in full-resolution pixels
-    crop_y = (2336 - 904 / s) / 2
-    cx = crop_x + (748.4 + 0.5) / s - 0.5  # OpenCV centres: edges sit at -0.5
-    cy = crop_y + (408.7 + 0.5) / s - 0.5
-    return Intrinsics(width=3504, height=2336, fx=f_full, fy=f_full, cx=cx, cy=cy, skew=0.0)
-
-
-# Named intrinsics a scene can ask for with `intrinsics: {preset: NAME}`.
-CAMERA_PRESETS: dict[str, Intrinsics] = {
-    # The ISPRS WG III/2 benchmark's delivered images (slides: K with 2909.1 px, (748.4, 408.7)).
-    "isprs_benchmark": Intrinsics(width=1360, height=904, fx=2909.1, fy=2909.1, cx=748.4, cy=408.7, skew=0.0),
-    # Its full-resolution original, K scaled to match (see _benchmark_full).
-    "isprs_benchmark_full": _benchmark_full(),
-}
+from generator.cameras.distortion import distort_points, distorted_pixel_rays, distortion_json, pinhole_pixel_rays
+from generator.scene.optics import CameraConfig
 
 
 @dataclass(frozen=True)
@@ -151,8 +124,6 @@ class PinholeCamera:
         """(N, 3) world points → (N, 2) OpenCV pixel coordinates (u, v), distortion applied."""
         X = np.asarray(X_world, dtype=float).reshape(-1, 3)
         if self.distortion is not None:
-            from generator.sensor.model import distort_points
-
             Xc = self.world_to_camera(X)
             xy = distort_points(Xc[:, :2] / Xc[:, 2:3], self.distortion)
             return np.hstack([xy, np.ones((len(xy), 1))]) @ self.K[:2].T
@@ -166,12 +137,8 @@ class PinholeCamera:
         projection is the pixel centre (ground truth is then in the distorted image's pixels).
         """
         if self.distortion is not None:
-            from generator.sensor.model import distorted_pixel_rays
-
             return distorted_pixel_rays(self.K, self.distortion, self.width, self.height)
-        v, u = np.mgrid[0 : self.height, 0 : self.width].astype(np.float64)
-        uv1 = np.stack([u, v, np.ones_like(u)], axis=-1)
-        return uv1 @ np.linalg.inv(self.K).T
+        return pinhole_pixel_rays(self.K, self.width, self.height)
 
     def scaled(self, factor: float) -> PinholeCamera:
         """The same camera with the image resampled by ``factor`` (pixel edges kept aligned)."""
@@ -208,10 +175,6 @@ class PinholeCamera:
         }
 
     def _distortion_json(self) -> dict:
-        if self.distortion is None:
-            return {"model": "none", "coefficients": []}
-        from generator.sensor.model import distortion_json
-
         return distortion_json(self.distortion)
 
     @classmethod

@@ -1,19 +1,16 @@
-"""Camera-network geometry: pair tables, baseline and distance sweeps, "one panorama each step".
+"""Camera networks: baseline and distance sweeps, and "one panorama each step" (station planners).
 
 numpy only (no renderer). Frames and units follow docs/conventions.md: world right-handed,
 z up, metres; camera frame x right, y down, z forward; ``R`` rotates world into camera.
+The geometry of the pairs these stations form is in :mod:`generator.cameras.pairs`, the
+binned tables in :mod:`generator.cameras.pair_tables`.
 
-Two seed papers define the quantities:
-
-- [W] the acquisition-guideline paper ("Image acquisition and model selection for multi-view
-  stereo", ../shared/seeds/001_...): eq. (3) ``σ_Z = p·Z²/(f·B)·σ_d`` (stereo normal case),
-  Table 1 (a 7.5 cm rig, 8 mm lens, 3.45 µm pixels, IDS 2280 5 MP, at 0.70–1.39 m), Table 2
-  (9 stereo models at baselines 48.65–671.62 mm from one base image, cameras on a circle
-  around the object) and Section 3 / Table 3, "One panorama each step",
-  ``Z = sqrt(3·f·B·σ_Z/p)`` with "B … base line (step size)".
-- [J] the texture-photogrammetry accuracy study (Jennings & Black, ../shared/seeds/003_...):
-  Section IV's camera angle and three base-to-height ratios (Fig. 6) and the bins of its
-  Tables 2 and 3 (camera angle 0–15–30–45–>45°, base-to-height 0–0.1–0.3–0.5–1.0–>1.0).
+The seed paper is [W], the acquisition-guideline paper ("Image acquisition and model
+selection for multi-view stereo", ../shared/seeds/001_...): eq. (3) ``σ_Z = p·Z²/(f·B)·σ_d``
+(stereo normal case), Table 1 (a 7.5 cm rig, 8 mm lens, 3.45 µm pixels, IDS 2280 5 MP, at
+0.70–1.39 m), Table 2 (9 stereo models at baselines 48.65–671.62 mm from one base image,
+cameras on a circle around the object) and Section 3 / Table 3, "One panorama each step",
+``Z = sqrt(3·f·B·σ_Z/p)`` with "B … base line (step size)".
 
 Note on the seed's table numbers: in [W] the *distance* sweep is Table 1 and the *baseline*
 sweep is Table 2.
@@ -21,21 +18,17 @@ sweep is Table 2.
 
 from __future__ import annotations
 
-import csv
-import io
-import itertools
-import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields
-from pathlib import Path
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from generator.cameras.camera import PinholeCamera
+from generator.cameras.pairs import SIGMA_D_PX_DEFAULT, nominal_focal_px
 from generator.errors import UserError
-from generator.io import atomic_write_text
+from generator.geometry3d import WORLD_UP, axis_angle_rotation, look_at, reject, unit_vector
 
 # ---------------------------------------------------------------------------------------------
 # The seed's tables, as published (decimal commas turned into points).
@@ -72,65 +65,6 @@ RIG_FOCAL_MM = 8.0
 RIG_PIXEL_PITCH_UM = 3.45
 RIG_RESOLUTION = (2448, 2048)  # IDS UI-2280, 5 MP (width, height)
 
-#: [J] Tables 2 and 3: bin edges (lower edge inclusive; the last bin is open).
-CAMERA_ANGLE_EDGES_DEG: tuple[float, ...] = (0.0, 15.0, 30.0, 45.0, math.inf)
-BASE_TO_HEIGHT_EDGES: tuple[float, ...] = (0.0, 0.1, 0.3, 0.5, 1.0, math.inf)
-
-SIGMA_D_PX_DEFAULT = 1.0 / 3.0  # [W] Section 3.1: "approximate the measurement precision ... to 1/3 pixels"
-
-
-# ---------------------------------------------------------------------------------------------
-# Small vector helpers.
-
-
-def _unit(v, what: str = "vector") -> np.ndarray:
-    v = np.asarray(v, dtype=float).reshape(3)
-    n = float(np.linalg.norm(v))
-    if not np.isfinite(n) or n == 0.0:
-        raise UserError(f"{what} must be a non-zero finite 3-vector, got {v.tolist()}")
-    return v / n
-
-
-def _angle_deg(u: np.ndarray, v: np.ndarray) -> float:
-    """Angle between two 3-vectors in degrees (atan2 form: accurate near 0° and 180°)."""
-    return math.degrees(math.atan2(float(np.linalg.norm(np.cross(u, v))), float(np.dot(u, v))))
-
-
-def _reject(v: np.ndarray, direction: np.ndarray) -> np.ndarray:
-    """The component of ``v`` perpendicular to the unit ``direction``."""
-    return v - float(np.dot(v, direction)) * direction
-
-
-def _rotation(axis: np.ndarray, angle_rad: float) -> np.ndarray:
-    """(3, 3) rotation by ``angle_rad`` about unit ``axis`` (right-hand rule), Rodrigues' formula."""
-    k = _unit(axis, "rotation axis")
-    Kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle_rad) * Kx + (1.0 - math.cos(angle_rad)) * Kx @ Kx
-
-
-def look_at(C, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """World→camera rotation of a camera at ``C`` looking at ``target``.
-
-    Parameters
-    ----------
-    C, target : (3,) float, metres, world frame
-    up : (3,) float, world frame
-        Image "up" (camera −y) is the component of ``up`` perpendicular to the view.
-
-    Returns
-    -------
-    R : (3, 3) float64
-        Rows: camera x (right), y (down), z (forward) in world coordinates — the same
-        construction as ``config.Pose.world_to_camera``.
-    """
-    z = _unit(np.subtract(target, C), "viewing direction (target - centre)")
-    x = np.cross(z, np.asarray(up, dtype=float))
-    if np.linalg.norm(x) < 1e-12:
-        raise UserError(f"the viewing direction {z.tolist()} is parallel to up {list(up)}; give another up")
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    return np.stack([x, y, z])
-
 
 def _digits(n: int) -> int:
     return len(str(max(n - 1, 0)))
@@ -142,53 +76,15 @@ def _ids(prefix: str, n: int) -> list[str]:
     return [f"{prefix}{i:0{w}d}" for i in range(n)]
 
 
-def _focal_px(cam: PinholeCamera) -> float:
-    return 0.5 * (float(cam.K[0, 0]) + float(cam.K[1, 1]))
-
-
-def _nominal_focal_px(focal_mm: float | None, pixel_pitch_um: float | None) -> float | None:
-    """f / p as a dimensionless pixel count (focal length in mm, pitch in µm), or None."""
-    if focal_mm is None and pixel_pitch_um is None:
-        return None
-    if focal_mm is None or pixel_pitch_um is None:
-        raise UserError("give both focal_mm and pixel_pitch_um, or neither (then f_px comes from K)")
-    if not (focal_mm > 0 and pixel_pitch_um > 0):
-        raise UserError(f"focal_mm and pixel_pitch_um must be > 0, got {focal_mm} and {pixel_pitch_um}")
-    return (focal_mm * 1e-3) / (pixel_pitch_um * 1e-6)
-
-
 def _intrinsics(focal_mm: float, pixel_pitch_um: float, resolution: tuple[int, int]) -> np.ndarray:
     """K of an ideal camera: f_px = f/p, principal point at the image centre (OpenCV centres)."""
-    f_px = _nominal_focal_px(focal_mm, pixel_pitch_um)
+    f_px = nominal_focal_px(focal_mm, pixel_pitch_um)
     width, height = int(resolution[0]), int(resolution[1])
     return np.array([[f_px, 0.0, (width - 1) / 2.0], [0.0, f_px, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
 
 
 # ---------------------------------------------------------------------------------------------
-# 1. Pair geometry.
-
-
-def depth_precision(depth_m, baseline_m, focal_px, sigma_d_px=SIGMA_D_PX_DEFAULT):
-    """Expected depth precision of a stereo pair, [W] eq. (3): ``σ_Z = p·Z²/(f·B)·σ_d``.
-
-    With ``f_px = f/p`` (focal length in pixels) this is ``σ_Z = Z²/(f_px·B)·σ_d``, which is
-    the form used here: lengths in metres, σ_d in pixels.
-
-    Parameters
-    ----------
-    depth_m : float or array, metres
-        Z, the depth of the point (stereo normal case: the same in both cameras).
-    baseline_m : float or array, metres
-    focal_px : float or array, pixels
-    sigma_d_px : float or array, pixels
-        Precision of the disparity (image) measurement; [W] Section 3.1 uses 1/3 px.
-
-    Returns
-    -------
-    sigma_z : float or array, metres
-    """
-    return np.asarray(depth_m, float) ** 2 / (np.asarray(focal_px, float) * np.asarray(baseline_m, float)) \
-        * np.asarray(sigma_d_px, float)
+# 1. Station generators.
 
 
 def panorama_distance(sigma_z_m: float, focal_mm: float, pixel_pitch_um: float, step_m: float,
@@ -218,370 +114,8 @@ def panorama_distance(sigma_z_m: float, focal_mm: float, pixel_pitch_um: float, 
     for name, v in (("sigma_z", sigma_z_m), ("step", step_m), ("sigma_d_px", sigma_d_px)):
         if not v > 0:
             raise UserError(f"{name} must be > 0, got {v}")
-    f_px = _nominal_focal_px(focal_mm, pixel_pitch_um)
+    f_px = nominal_focal_px(focal_mm, pixel_pitch_um)
     return math.sqrt(f_px * step_m * sigma_z_m / sigma_d_px)
-
-
-@dataclass(frozen=True)
-class PairGeometry:
-    """The geometry of one camera pair looking at one target point.
-
-    Lengths in metres, angles in degrees, ratios dimensionless. ``a``/``b`` are the two cameras.
-    """
-
-    camera_a: str
-    camera_b: str
-    baseline_m: float
-    """B = |C_b − C_a|."""
-    distance_a_m: float
-    """|C_a − T|: range from camera a to the target."""
-    distance_b_m: float
-    distance_m: float
-    """Mean of the two ranges — [J]'s "height" of the simple ratio."""
-    depth_a_m: float
-    """Target depth in camera a (camera z)."""
-    depth_b_m: float
-    depth_m: float
-    """Mean target depth: the Z of eq. (3) and of the GSD."""
-    intersection_angle_deg: float
-    """Angle at the target between the rays to the two camera centres."""
-    camera_angle_deg: float
-    """Angle between the two optical (principal) axes — [J]'s software definition."""
-    bh_simple: float
-    bh_surface: float
-    bh_camera: float
-    focal_px: float
-    """f_px used for GSD and σ_Z: focal_mm/pixel_pitch if given, else the mean of K's fx, fy."""
-    gsd_a_m: float
-    """Ground sampling distance at the target in camera a: depth_a/f_px (m per pixel)."""
-    gsd_b_m: float
-    gsd_m: float
-    """depth_m / f_px (m per pixel) — [W] Table 1's P = p·D/f."""
-    sigma_d_px: float
-    sigma_z_m: float
-    """[W] eq. (3): depth_m² / (f_px·B) · σ_d."""
-    in_view_a: bool
-    """The target is in front of camera a and projects inside its image."""
-    in_view_b: bool
-    normal_source: str
-    """"given" or "bisector" (the surface normal used by ``bh_surface``)."""
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-#: Units of the table columns, written next to the JSON rows.
-PAIR_UNITS: dict[str, str] = {
-    "baseline_m": "m", "distance_a_m": "m", "distance_b_m": "m", "distance_m": "m",
-    "depth_a_m": "m (camera z)", "depth_b_m": "m (camera z)", "depth_m": "m (camera z)",
-    "intersection_angle_deg": "deg", "camera_angle_deg": "deg",
-    "bh_simple": "1", "bh_surface": "1", "bh_camera": "1", "focal_px": "px",
-    "gsd_a_m": "m/px", "gsd_b_m": "m/px", "gsd_m": "m/px", "sigma_d_px": "px", "sigma_z_m": "m",
-}
-
-
-def _in_view(cam: PinholeCamera, X: np.ndarray) -> bool:
-    if cam.world_to_camera(X[None])[0, 2] <= 0:
-        return False
-    u, v = cam.project(X[None])[0]
-    return bool(-0.5 <= u <= cam.width - 0.5 and -0.5 <= v <= cam.height - 0.5)
-
-
-def base_to_height_ratios(C_a, C_b, target, surface_normal=None) -> tuple[float, float, float, str]:
-    """The three base-to-height ratios of [J] Section IV and Fig. 6.
-
-    Let ``b = C_b − C_a`` (the base), ``h_i = C_i − T`` (target to camera ``i``), ``n`` the
-    unit surface normal at the target T.
-
-    - **simple** — [J]: "the simplest approach uses the distance between camera stations as
-      the base and the average distance from the surface center to the camera stations as the
-      height": ``|b| / mean(|h_a|, |h_b|)``.
-    - **surface** — [J]: "considers only the height component perpendicular to the base and
-      only the base component parallel to the surface": base ``b_s = b − (b·n) n``;
-      height ``mean_i |h_i − (h_i·ĝ) ĝ|`` with ``ĝ = b_s/|b_s|``; ratio ``|b_s| / height``
-      (0 when the base is along the normal). When the cameras and the normal lie in one
-      plane (the 2-D drawing of Fig. 6) the height is the component of ``h_i`` along ``n``.
-    - **camera** — [J]: "considers only the height component perpendicular to the line
-      between cameras": ``|b| / mean_i |h_i − (h_i·b̂) b̂|``. Both terms equal the distance
-      from T to the line through the cameras. A staggered pair (T on that line) gives +inf.
-
-    Parameters
-    ----------
-    C_a, C_b, target : (3,) float, metres, world frame
-    surface_normal : (3,) float, world frame, optional
-        Not given: the unit bisector of the directions from T to the two cameras (a surface
-        facing the pair), reported as ``"bisector"``; NaN surface ratio for cameras exactly
-        opposite each other (no bisector).
-
-    Returns
-    -------
-    (simple, surface, camera, normal_source) : (float, float, float, str)
-    """
-    C_a, C_b, T = (np.asarray(v, dtype=float).reshape(3) for v in (C_a, C_b, target))
-    b = C_b - C_a
-    h_a, h_b = C_a - T, C_b - T
-    B = float(np.linalg.norm(b))
-    simple = B / (0.5 * (np.linalg.norm(h_a) + np.linalg.norm(h_b)))
-
-    if surface_normal is None:
-        bisector = _unit(h_a, "camera a - target") + _unit(h_b, "camera b - target")
-        source = "bisector"
-        # Cameras on opposite sides of the target have no bisector: the ratio is undefined.
-        n = bisector / np.linalg.norm(bisector) if np.linalg.norm(bisector) > 1e-12 else None
-    else:
-        n = _unit(surface_normal, "surface_normal")
-        source = "given"
-    b_s = _reject(b, n) if n is not None else None
-    B_s = float(np.linalg.norm(b_s)) if b_s is not None else math.nan
-    if b_s is None:
-        surface = math.nan
-    elif B_s <= 1e-15 * max(B, 1.0):
-        surface = 0.0
-    else:
-        g = b_s / B_s
-        H_s = 0.5 * (np.linalg.norm(_reject(h_a, g)) + np.linalg.norm(_reject(h_b, g)))
-        surface = B_s / H_s if H_s > 0 else math.inf
-
-    if B == 0.0:
-        camera = 0.0
-    else:
-        bh = b / B
-        H_c = 0.5 * (np.linalg.norm(_reject(h_a, bh)) + np.linalg.norm(_reject(h_b, bh)))
-        camera = B / H_c if H_c > 1e-15 * B else math.inf
-    return float(simple), float(surface), float(camera), source
-
-
-def pair_geometry(cam_a: PinholeCamera, cam_b: PinholeCamera, target, surface_normal=None,
-                  pixel_pitch_um: float | None = None, focal_mm: float | None = None,
-                  sigma_d_px: float = SIGMA_D_PX_DEFAULT) -> PairGeometry:
-    """Baseline, distances, angles, base-to-height ratios, GSD and σ_Z of a camera pair.
-
-    Definitions (T = target, C = camera centre, z = optical axis = third row of R):
-
-    - baseline ``B = |C_b − C_a|``; distances ``|C_i − T|`` and their mean; depths
-      ``z_i · (T − C_i)`` (camera z) and their mean ``Z``;
-    - intersection angle: angle at T between ``C_a − T`` and ``C_b − T`` ([W]'s α; [J]'s
-      "included angle between the two rays from the surface center", which [J] calls more
-      appropriate);
-    - camera angle: angle between the optical axes ``z_a`` and ``z_b`` — [J]: "The software
-      used here measures camera angle by the angle between the two principle axes of the
-      images used" (the definition behind [J]'s Tables 2 and 3);
-    - base-to-height ratios: see :func:`base_to_height_ratios`;
-    - GSD: ``Z_i / f_px`` metres per pixel at the target ([W] Table 1: ``P = p·D/f``);
-    - σ_Z: [W] eq. (3), ``σ_Z = p·Z²/(f·B)·σ_d = Z²/(f_px·B)·σ_d`` with the mean depth Z.
-      Exact for the stereo normal case; an approximation for convergent pairs.
-
-    Parameters
-    ----------
-    cam_a, cam_b : PinholeCamera
-    target : (3,) float, metres, world frame
-        The surface point (or the object's centre) the pair is evaluated at.
-    surface_normal : (3,) float, world frame, optional
-        For the surface base-to-height ratio; default the bisector of the two rays.
-    pixel_pitch_um : float, micrometres, optional
-    focal_mm : float, millimetres, optional
-        Both given: ``f_px = focal/pitch``; neither: ``f_px`` is the mean of the two cameras'
-        ``(fx + fy)/2`` from K.
-    sigma_d_px : float, pixels
-        Disparity precision for σ_Z; default 1/3 px ([W] Section 3.1).
-
-    Returns
-    -------
-    PairGeometry
-    """
-    T = np.asarray(target, dtype=float).reshape(3)
-    h_a, h_b = cam_a.C - T, cam_b.C - T
-    B = float(np.linalg.norm(cam_b.C - cam_a.C))
-    dist_a, dist_b = float(np.linalg.norm(h_a)), float(np.linalg.norm(h_b))
-    depth_a = float(cam_a.world_to_camera(T[None])[0, 2])
-    depth_b = float(cam_b.world_to_camera(T[None])[0, 2])
-    depth = 0.5 * (depth_a + depth_b)
-    simple, surface, camera, source = base_to_height_ratios(cam_a.C, cam_b.C, T, surface_normal)
-    f_px = _nominal_focal_px(focal_mm, pixel_pitch_um)
-    if f_px is None:
-        f_px = 0.5 * (_focal_px(cam_a) + _focal_px(cam_b))
-    sigma_z = float(depth_precision(depth, B, f_px, sigma_d_px)) if B > 0 else math.inf
-    return PairGeometry(
-        camera_a=cam_a.id, camera_b=cam_b.id, baseline_m=B,
-        distance_a_m=dist_a, distance_b_m=dist_b, distance_m=0.5 * (dist_a + dist_b),
-        depth_a_m=depth_a, depth_b_m=depth_b, depth_m=depth,
-        intersection_angle_deg=_angle_deg(h_a, h_b),
-        camera_angle_deg=_angle_deg(cam_a.R[2], cam_b.R[2]),
-        bh_simple=simple, bh_surface=surface, bh_camera=camera,
-        focal_px=float(f_px), gsd_a_m=depth_a / f_px, gsd_b_m=depth_b / f_px, gsd_m=depth / f_px,
-        sigma_d_px=float(sigma_d_px), sigma_z_m=sigma_z,
-        in_view_a=_in_view(cam_a, T), in_view_b=_in_view(cam_b, T), normal_source=source,
-    )
-
-
-# ---------------------------------------------------------------------------------------------
-# 2. Pair tables, bins, writers.
-
-
-def pair_table(cameras: Mapping[str, PinholeCamera] | Sequence[PinholeCamera], target, surface_normal=None,
-               pixel_pitch_um: float | None = None, focal_mm: float | None = None,
-               sigma_d_px: float = SIGMA_D_PX_DEFAULT) -> list[PairGeometry]:
-    """:func:`pair_geometry` for every unordered pair of ``cameras``, in their order (a before b).
-
-    Parameters
-    ----------
-    cameras : dict id → PinholeCamera, or a sequence of PinholeCamera
-    target, surface_normal, pixel_pitch_um, focal_mm, sigma_d_px
-        As in :func:`pair_geometry`.
-
-    Returns
-    -------
-    rows : list of PairGeometry, ``n·(n−1)/2`` of them
-    """
-    cams = list(cameras.values()) if isinstance(cameras, Mapping) else list(cameras)
-    return [pair_geometry(a, b, target, surface_normal, pixel_pitch_um, focal_mm, sigma_d_px)
-            for a, b in itertools.combinations(cams, 2)]
-
-
-def _bin_labels(edges: Sequence[float], unit: str = "") -> list[str]:
-    """``["0-15 deg", ..., ">45 deg"]`` from the edges."""
-    return [f"{lo:g}-{hi:g}{unit}" if math.isfinite(hi) else f">{lo:g}{unit}" for lo, hi in zip(edges[:-1], edges[1:])]
-
-
-_ANGLE_KEYS = {"camera": "camera_angle_deg", "intersection": "intersection_angle_deg"}
-_RATIO_KEYS = {"simple": "bh_simple", "surface": "bh_surface", "camera": "bh_camera"}
-
-
-@dataclass(frozen=True)
-class PairBins:
-    """Pair counts per (camera-angle bin × base-to-height bin), laid out like [J] Tables 2–3."""
-
-    angle: str
-    """Which angle was binned: "camera" (optical axes) or "intersection" (rays at the target)."""
-    ratio: str
-    """Which base-to-height ratio was binned: "simple", "surface" or "camera"."""
-    angle_edges_deg: tuple[float, ...]
-    ratio_edges: tuple[float, ...]
-    counts: np.ndarray = field(compare=False)
-    """(n_angle_bins, n_ratio_bins) int64: number of pairs in each cell."""
-    unbinned: int = 0
-    """Pairs with a NaN angle or ratio (not counted in any cell)."""
-
-    @property
-    def angle_labels(self) -> list[str]:
-        return _bin_labels(self.angle_edges_deg, " deg")
-
-    @property
-    def ratio_labels(self) -> list[str]:
-        return _bin_labels(self.ratio_edges)
-
-    def as_dict(self) -> dict:
-        return {
-            "angle": self.angle, "ratio": self.ratio,
-            "angle_bins_deg": self.angle_labels, "ratio_bins": self.ratio_labels,
-            "counts": self.counts.astype(int).tolist(), "unbinned": int(self.unbinned),
-        }
-
-    def to_text(self) -> str:
-        """A plain-text table: rows camera-angle bins, columns base-to-height bins."""
-        head = [f"{self.angle} angle \\ {self.ratio} B/H", *self.ratio_labels]
-        body = [[lab, *(str(int(c)) for c in row)] for lab, row in zip(self.angle_labels, self.counts)]
-        widths = [max(len(r[i]) for r in [head, *body]) for i in range(len(head))]
-        lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in [head, *body]]
-        if self.unbinned:
-            lines.append(f"unbinned (NaN): {self.unbinned}")
-        return "\n".join(lines) + "\n"
-
-
-def _value(row, key: str) -> float:
-    return float(row[key] if isinstance(row, Mapping) else getattr(row, key))
-
-
-def _bin_index(x: float, edges: Sequence[float]) -> int:
-    """Index of the bin [edges[i], edges[i+1]) holding x (values below edges[0] go to bin 0)."""
-    i = int(np.searchsorted(np.asarray(edges[1:-1]), x, side="right"))
-    return i
-
-
-def bin_pairs(rows: Iterable[PairGeometry | Mapping], angle: Literal["camera", "intersection"] = "camera",
-              ratio: Literal["simple", "surface", "camera"] = "simple",
-              angle_edges_deg: Sequence[float] = CAMERA_ANGLE_EDGES_DEG,
-              ratio_edges: Sequence[float] = BASE_TO_HEIGHT_EDGES) -> PairBins:
-    """Count pairs per camera-angle × base-to-height cell, with [J]'s bins.
-
-    [J] Tables 2 and 3 bin "Camera angle" at 0 → 15 → 30 → 45 → >45 deg and "Base-to-height
-    ratio" at 0.0 → 0.1 → 0.3 → 0.5 → 1.0 → >1.0. [J] does not say which side of an edge is
-    closed; here each bin is ``[lower, upper)`` (a value on an edge goes to the upper bin) and
-    the last bin is open (+inf included).
-
-    Parameters
-    ----------
-    rows : iterable of PairGeometry or dicts with the same keys
-    angle : "camera" (optical axes, [J]'s software definition; default) or "intersection"
-    ratio : "simple" (default), "surface" or "camera"
-    angle_edges_deg, ratio_edges : increasing edges; default [J]'s
-
-    Returns
-    -------
-    PairBins
-    """
-    if angle not in _ANGLE_KEYS:
-        raise UserError(f"angle must be one of {sorted(_ANGLE_KEYS)}, got {angle!r}")
-    if ratio not in _RATIO_KEYS:
-        raise UserError(f"ratio must be one of {sorted(_RATIO_KEYS)}, got {ratio!r}")
-    a_edges, r_edges = tuple(float(e) for e in angle_edges_deg), tuple(float(e) for e in ratio_edges)
-    counts = np.zeros((len(a_edges) - 1, len(r_edges) - 1), dtype=np.int64)
-    unbinned = 0
-    for row in rows:
-        a, r = _value(row, _ANGLE_KEYS[angle]), _value(row, _RATIO_KEYS[ratio])
-        if math.isnan(a) or math.isnan(r):
-            unbinned += 1
-            continue
-        counts[_bin_index(a, a_edges), _bin_index(r, r_edges)] += 1
-    return PairBins(angle, ratio, a_edges, r_edges, counts, unbinned)
-
-
-def _as_row(row) -> dict:
-    return dict(row) if isinstance(row, Mapping) else row.as_dict()
-
-
-def _columns(rows: list[dict]) -> list[str]:
-    cols = [f.name for f in fields(PairGeometry)]
-    extra = [k for r in rows for k in r if k not in cols]
-    return [c for c in cols if any(c in r for r in rows)] + list(dict.fromkeys(extra))
-
-
-def write_table_csv(path: str | Path, rows: Iterable[PairGeometry | Mapping]) -> None:
-    """Write pair rows as CSV (header = the PairGeometry field names; units in the names).
-
-    Floats are written with ``repr`` precision; +inf as ``inf``. Atomic (temp file + rename).
-    """
-    rows = [_as_row(r) for r in rows]
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=_columns(rows), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(path, buf.getvalue())
-
-
-def _json_safe(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None  # JSON has no inf/NaN; a staggered pair's camera ratio (+inf) becomes null
-    if isinstance(v, (np.floating, np.integer, np.bool_)):
-        return _json_safe(v.item())
-    return v
-
-
-def write_table_json(path: str | Path, rows: Iterable[PairGeometry | Mapping],
-                     bins: PairBins | Sequence[PairBins] | None = None) -> None:
-    """Write pair rows as JSON ``{"units": {...}, "rows": [...], "bins": [...]}``.
-
-    Non-finite numbers (e.g. the +inf camera base-to-height ratio of a staggered pair) are
-    written as ``null``. Atomic (temp file + rename).
-    """
-    data: dict = {"units": PAIR_UNITS, "rows": [{k: _json_safe(v) for k, v in _as_row(r).items()} for r in rows]}
-    if bins is not None:
-        data["bins"] = [b.as_dict() for b in ([bins] if isinstance(bins, PairBins) else bins)]
-    atomic_write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
-
-
-# ---------------------------------------------------------------------------------------------
-# 3. Station generators.
 
 
 def baseline_sweep(base: PinholeCamera, target, baselines: Sequence[float] | None = None,
@@ -640,40 +174,51 @@ def baseline_sweep(base: PinholeCamera, target, baselines: Sequence[float] | Non
     up_ref = -base.R[1] if up is None else np.asarray(up, dtype=float)
     values = list(baselines if baselines is not None else angles_deg)
     ids = _ids(f"{base.id}_b" if prefix is None else prefix, len(values))
+    by_baseline = baselines is not None
     out: list[PinholeCamera] = []
     for cid, value in zip(ids, values):
-        value = float(value)
         if path == "circle":
-            e_perp = _reject(e, h / R_dist)
-            # (h × e⊥) × h = |h|² e⊥: rotating h about this axis moves the centre toward +e.
-            k = _unit(np.cross(h, e_perp), "sweep direction (the target lies on the base camera's sweep axis)")
-            if baselines is not None:
-                if abs(value) > 2 * R_dist:
-                    raise UserError(f"baseline {value} m exceeds the circle's diameter {2 * R_dist:.6g} m")
-                theta = 2.0 * math.asin(value / (2.0 * R_dist))
-            else:
-                theta = math.radians(value)
-            C = T + _rotation(k, theta) @ h
+            C = T + _circle_offset(h, e, float(value), by_baseline)
         else:
-            if baselines is not None:
-                s = value
-            else:
-                a = float(np.dot(h, e))
-                hp = float(np.linalg.norm(_reject(h, e)))
-                phi0 = math.atan2(hp, a)  # angle of h seen from the line direction
-                phi = phi0 - math.radians(value)
-                if not 0.0 < phi < math.pi:
-                    raise UserError(f"intersection angle {value} deg is not reachable along the line")
-                s = hp / math.tan(phi) - a  # (a + s, hp) makes the angle phi with e
-            C = base.C + s * e
+            C = base.C + _line_offset(h, e, float(value), by_baseline) * e
         out.append(PinholeCamera(cid, base.width, base.height, base.K.copy(), look_at(C, T, up_ref), C))
     return out
+
+
+def _circle_offset(h: np.ndarray, e: np.ndarray, value: float, by_baseline: bool) -> np.ndarray:
+    """(3,) partner centre − target on the circle through the base: ``h`` (base centre − target)
+    turned toward ``+e`` by the chord ``value`` (metres) or the angle ``value`` (degrees)."""
+    R_dist = float(np.linalg.norm(h))
+    e_perp = reject(e, h / R_dist)
+    # (h × e⊥) × h = |h|² e⊥: rotating h about this axis moves the centre toward +e.
+    k = unit_vector(np.cross(h, e_perp), "sweep direction (the target lies on the base camera's sweep axis)")
+    if by_baseline:
+        if abs(value) > 2 * R_dist:
+            raise UserError(f"baseline {value} m exceeds the circle's diameter {2 * R_dist:.6g} m")
+        theta = 2.0 * math.asin(value / (2.0 * R_dist))
+    else:
+        theta = math.radians(value)
+    return axis_angle_rotation(k, theta) @ h
+
+
+def _line_offset(h: np.ndarray, e: np.ndarray, value: float, by_baseline: bool) -> float:
+    """Metres along ``e`` from the base centre: the baseline ``value`` itself, or the offset at
+    which the rays to the target make the intersection angle ``value`` (degrees)."""
+    if by_baseline:
+        return value
+    a = float(np.dot(h, e))
+    hp = float(np.linalg.norm(reject(h, e)))
+    phi0 = math.atan2(hp, a)  # angle of h seen from the line direction
+    phi = phi0 - math.radians(value)
+    if not 0.0 < phi < math.pi:
+        raise UserError(f"intersection angle {value} deg is not reachable along the line")
+    return hp / math.tan(phi) - a  # (a + s, hp) makes the angle phi with e
 
 
 def distance_sweep(target, direction, distances: Sequence[float] = SEED_TABLE1_SPHERE["distance_m"],
                    rig_baseline: float = RIG_BASELINE_M, focal_mm: float = RIG_FOCAL_MM,
                    pixel_pitch_um: float = RIG_PIXEL_PITCH_UM, resolution: tuple[int, int] = RIG_RESOLUTION,
-                   up=(0.0, 0.0, 1.0), converge: bool = False,
+                   up=WORLD_UP, converge: bool = False,
                    prefix: str = "dist") -> list[tuple[PinholeCamera, PinholeCamera]]:
     """A fixed stereo rig placed at each distance from the target — [W] Section 2.1 / Table 1.
 
@@ -709,7 +254,7 @@ def distance_sweep(target, direction, distances: Sequence[float] = SEED_TABLE1_S
     rigs : list of (left, right) PinholeCamera, one per distance
     """
     T = np.asarray(target, dtype=float).reshape(3)
-    d = _unit(direction, "direction")
+    d = unit_vector(direction, "direction")
     K = _intrinsics(focal_mm, pixel_pitch_um, resolution)
     width, height = int(resolution[0]), int(resolution[1])
     R = look_at(np.zeros(3), d, up)
@@ -728,7 +273,7 @@ def distance_sweep(target, direction, distances: Sequence[float] = SEED_TABLE1_S
 
 
 # ---------------------------------------------------------------------------------------------
-# 4. "One panorama each step".
+# 2. "One panorama each step".
 
 
 @dataclass(frozen=True)
@@ -887,12 +432,7 @@ def panorama_steps(sigma_z: float, focal_mm: float, pixel_pitch_um: float, step:
     if Z <= r:
         raise UserError(f"the distance Z = {Z:.4g} m from the formula puts the stations inside the object "
                         f"(radius {r:.4g} m); ask for a larger step or sigma_z, or a longer focal length")
-    if ring_heights is None:
-        heights = tuple(np.linspace(-0.5, 0.5, rings) * h_obj) if rings > 1 else (0.0,)
-    else:
-        heights = tuple(float(x) for x in ring_heights)
-        if len(heights) != rings:
-            raise UserError(f"ring_heights has {len(heights)} entries, rings is {rings}")
+    heights = _ring_heights(rings, h_obj, ring_heights)
     K = _intrinsics(focal_mm, pixel_pitch_um, resolution)
     width, height = int(resolution[0]), int(resolution[1])
     f_px = float(K[0, 0])
@@ -900,10 +440,45 @@ def panorama_steps(sigma_z: float, focal_mm: float, pixel_pitch_um: float, step:
     imaged = min(footprint, object_width)
     max_step = max_step_fraction * imaged
     notes = []
-    target_step = min(step, max_step)
     if step > max_step:
         notes.append(f"requested step {step * 1e3:.4g} mm exceeds 20 % of the imaged width; reduced to "
                      f"{max_step * 1e3:.4g} mm (Z kept from the requested step)")
+    n_ring, chord, gap = _ring_spacing(Z, step, min(step, max_step), notes)
+    fov = (2.0 * math.atan(width / (2.0 * f_px)), 2.0 * math.atan(height / (2.0 * f_px)))
+    c = np.asarray(center, dtype=float).reshape(3)
+    per_ring: list[int] = []
+    poses: list[tuple[np.ndarray, np.ndarray]] = []
+    for k, hk in enumerate(heights):
+        yaws, pitches = _panorama_grid(Z, r, h_obj, hk, fov, panorama_overlap)
+        per_ring.append(len(yaws) * len(pitches))
+        if len(yaws) * len(pitches) > 1:
+            notes.append(f"ring {k}: the object needs {len(yaws)} x {len(pitches)} images per panorama")
+        stagger_k = 0.5 * (k % 2) if stagger else 0.0
+        poses += _ring_poses(c, hk, Z, n_ring, math.radians(start_azimuth_deg), stagger_k, yaws, pitches)
+    cams = [PinholeCamera(cid, width, height, K.copy(), R, C) for cid, (R, C) in zip(_ids(prefix, len(poses)), poses)]
+    return PanoramaPlan(
+        sigma_z_m=float(sigma_z), focal_mm=float(focal_mm), pixel_pitch_um=float(pixel_pitch_um),
+        sigma_d_px=float(sigma_d_px), step_requested_m=float(step), distance_m=Z,
+        footprint_width_m=footprint, imaged_width_m=imaged, max_step_m=max_step, step_m=chord,
+        overlap=1.0 - chord / imaged, pair_gap_for_sigma_z=gap, stations_per_ring=n_ring,
+        ring_heights_m=heights, images_per_panorama=tuple(per_ring), cameras=tuple(cams), notes=tuple(notes),
+    )
+
+
+def _ring_heights(rings: int, object_height: float, ring_heights: Sequence[float] | None) -> tuple[float, ...]:
+    """Ring heights (metres, relative to the centre): the given ones, or evenly over the object."""
+    if ring_heights is None:
+        return tuple(np.linspace(-0.5, 0.5, rings) * object_height) if rings > 1 else (0.0,)
+    heights = tuple(float(x) for x in ring_heights)
+    if len(heights) != rings:
+        raise UserError(f"ring_heights has {len(heights)} entries, rings is {rings}")
+    return heights
+
+
+def _ring_spacing(Z: float, step: float, target_step: float, notes: list[str]) -> tuple[int, float, int]:
+    """(stations per ring, chord between neighbours (m), gap k of stations ≥ ``step`` apart)
+    for a ring of radius ``Z`` whose neighbours are at most ``target_step`` apart; appends a
+    note to ``notes`` when no two stations are ``step`` apart."""
     n_ring = max(3, math.ceil(2.0 * math.pi * Z / target_step))
     dtheta = 2.0 * math.pi / n_ring
     chord = 2.0 * Z * math.sin(dtheta / 2.0)
@@ -913,42 +488,42 @@ def panorama_steps(sigma_z: float, focal_mm: float, pixel_pitch_um: float, step:
     if 2.0 * Z * math.sin(gap * dtheta / 2.0) < step * (1 - 1e-12):
         notes.append(f"no two stations of a ring are B = {step * 1e3:.4g} mm apart (ring diameter "
                      f"{2e3 * Z:.4g} mm)")
+    return n_ring, chord, gap
 
-    hfov = 2.0 * math.atan(width / (2.0 * f_px))
-    vfov = 2.0 * math.atan(height / (2.0 * f_px))
-    c = np.asarray(center, dtype=float).reshape(3)
-    cams: list[PinholeCamera] = []
-    per_ring: list[int] = []
-    poses: list[tuple[np.ndarray, np.ndarray]] = []
-    for k, hk in enumerate(heights):
-        half_w = math.asin(min(1.0, r / Z))
-        near = Z - r
-        lo = math.atan2(-0.5 * h_obj - hk, near)
-        hi = math.atan2(0.5 * h_obj - hk, near)
-        yaws = _grid_offsets(2.0 * half_w, hfov, panorama_overlap)
-        pitches = [0.5 * (lo + hi) + o for o in _grid_offsets(hi - lo, vfov, panorama_overlap)]
-        per_ring.append(len(yaws) * len(pitches))
-        if len(yaws) * len(pitches) > 1:
-            notes.append(f"ring {k}: the object needs {len(yaws)} x {len(pitches)} images per panorama")
-        for j in range(n_ring):
-            az = math.radians(start_azimuth_deg) + (j + (0.5 * (k % 2) if stagger else 0.0)) * dtheta
-            radial = np.array([math.cos(az), math.sin(az), 0.0])
-            C = c + Z * radial + np.array([0.0, 0.0, hk])
-            inward = math.atan2(-radial[1], -radial[0])  # azimuth of the view toward the axis
-            for p in pitches:
-                for y in yaws:
-                    psi = inward + y
-                    d = np.array([math.cos(p) * math.cos(psi), math.cos(p) * math.sin(psi), math.sin(p)])
-                    poses.append((look_at(C, C + d, (0.0, 0.0, 1.0)), C))
-    for cid, (R, C) in zip(_ids(prefix, len(poses)), poses):
-        cams.append(PinholeCamera(cid, width, height, K.copy(), R, C))
-    return PanoramaPlan(
-        sigma_z_m=float(sigma_z), focal_mm=float(focal_mm), pixel_pitch_um=float(pixel_pitch_um),
-        sigma_d_px=float(sigma_d_px), step_requested_m=float(step), distance_m=Z,
-        footprint_width_m=footprint, imaged_width_m=imaged, max_step_m=max_step, step_m=chord,
-        overlap=1.0 - chord / imaged, pair_gap_for_sigma_z=gap, stations_per_ring=n_ring,
-        ring_heights_m=heights, images_per_panorama=tuple(per_ring), cameras=tuple(cams), notes=tuple(notes),
-    )
+
+def _panorama_grid(Z: float, r: float, object_height: float, ring_height: float, fov: tuple[float, float],
+                   overlap: float) -> tuple[list[float], list[float]]:
+    """(yaws, pitches), radians: the image grid of one station's panorama. Horizontally
+    ±asin(r/Z) about the view toward the axis; vertically from the object's bottom to its top
+    seen at the nearest distance Z − r. ``fov`` is (horizontal, vertical), radians."""
+    half_w = math.asin(min(1.0, r / Z))
+    near = Z - r
+    lo = math.atan2(-0.5 * object_height - ring_height, near)
+    hi = math.atan2(0.5 * object_height - ring_height, near)
+    yaws = _grid_offsets(2.0 * half_w, fov[0], overlap)
+    pitches = [0.5 * (lo + hi) + o for o in _grid_offsets(hi - lo, fov[1], overlap)]
+    return yaws, pitches
+
+
+def _ring_poses(center: np.ndarray, ring_height: float, Z: float, n_ring: int, start_azimuth: float,
+                stagger: float, yaws: list[float], pitches: list[float]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(R, C) of every image of one ring: ``n_ring`` stations at distance Z around the vertical
+    axis through ``center`` (world, metres), ``ring_height`` above it, at azimuths (about world
+    z from +x) ``start_azimuth + (j + stagger)·2π/n_ring`` (rad), each with its panorama (pitch
+    rows × yaw columns about the view toward the axis)."""
+    dtheta = 2.0 * math.pi / n_ring
+    poses = []
+    for j in range(n_ring):
+        az = start_azimuth + (j + stagger) * dtheta
+        radial = np.array([math.cos(az), math.sin(az), 0.0])
+        C = center + Z * radial + np.array([0.0, 0.0, ring_height])
+        inward = math.atan2(-radial[1], -radial[0])  # azimuth of the view toward the axis
+        for p in pitches:
+            for y in yaws:
+                psi = inward + y
+                d = np.array([math.cos(p) * math.cos(psi), math.cos(p) * math.sin(psi), math.sin(p)])
+                poses.append((look_at(C, C + d, WORLD_UP), C))
+    return poses
 
 
 def coverage(counts, min_views: int = 3) -> float:

@@ -31,7 +31,7 @@ The homography of camera i maps its original OpenCV pixel coordinates to rectifi
 ``x_rect ~ H_i·x_orig`` with ``H_i = K_rect_i·R_rect·R_i^T·K_i^-1`` (a pure rotation about the
 centre, so no parallax; Hartley & Zisserman, 2nd ed., eq. 8.8 / result 8.13). OpenCV's
 ``warpPerspective`` uses the same pixel-centre convention (integers are pixel centres), so H
-is given to it unchanged.
+is given to it unchanged (:func:`generator.cameras.warp.warp_image`).
 """
 
 from __future__ import annotations
@@ -39,11 +39,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-import cv2
 import numpy as np
 
 from generator.cameras.camera import PinholeCamera
-from generator.raster import sample_image
+from generator.raster import bilinear_cell, cell_corners, sample_image
 
 Axis = Literal["horizontal", "vertical"]
 AXES: tuple[str, ...] = ("horizontal", "vertical")
@@ -97,6 +96,17 @@ class RectifiedPair:
     first_is_cam0: bool
     rotation1: np.ndarray
     rotation2: np.ndarray
+
+    @classmethod
+    def of_rectified(cls, first: PinholeCamera, second: PinholeCamera, axis: Axis, name: str) -> RectifiedPair:
+        """Two cameras already in the stereo normal case along ``axis`` (same R and focal lengths,
+        ``second``'s centre on ``first``'s x or y axis; the caller checks): the pair with identity
+        homographies and rotations, cam0 the one on the − side of the baseline axis."""
+        a = _axis_index(axis)
+        along = float((first.R @ (second.C - first.C))[a])  # second's centre in first's frame
+        eye = np.eye(3)
+        return cls(axis, name, first, second, eye, eye.copy(), float(np.linalg.norm(second.C - first.C)),
+                   along > 0, eye.copy(), eye.copy())
 
     # -- which one is which ------------------------------------------------------------------
     @property
@@ -303,7 +313,32 @@ def rectify_pair(first: PinholeCamera, second: PinholeCamera, axis: Axis = "hori
         pixels), the baseline (metres) and which camera is cam0 (left/top).
     """
     a = _axis_index(axis)  # 0: baseline along x, 1: along y
-    c = 1 - a  # the other image axis, shared by both rectified cameras
+    B, R_rect, first_is_cam0 = _common_rotation(first, second, a)
+    width, height = size if size is not None else (first.width, first.height)
+    extent = (float(width), float(height))
+    f, p_first, p_second, p_across = _rectified_intrinsics(first, second, R_rect, a, alpha, extent)
+    if max_depth is not None:
+        p_first, p_second = _cap_doffs(p_first, p_second, first_is_cam0, f * B, max_depth)
+
+    pair_name = name if name is not None else f"{first.id}_{second.id}"
+    cams, Hs, rots = [], [], []
+    for cam, p in ((first, p_first), (second, p_second)):
+        K = np.array([[f, 0.0, 0.0], [0.0, f, 0.0], [0.0, 0.0, 1.0]])
+        K[a, 2], K[1 - a, 2] = p, p_across
+        R_orig_to_rect = R_rect @ cam.R.T
+        H = K @ R_orig_to_rect @ np.linalg.inv(cam.K)  # x_rect ~ K_rect·R_rect·R^T·K^-1·x_orig
+        if abs(H[2, 2]) > 1e-12:
+            H = H / H[2, 2]
+        cams.append(PinholeCamera(f"{cam.id}_rect_{pair_name}", int(width), int(height), K, R_rect.copy(),
+                                  np.asarray(cam.C, float).copy()))
+        Hs.append(H)
+        rots.append(R_orig_to_rect)
+    return RectifiedPair(axis, pair_name, cams[0], cams[1], Hs[0], Hs[1], B, bool(first_is_cam0), rots[0], rots[1])
+
+
+def _common_rotation(first: PinholeCamera, second: PinholeCamera, a: int) -> tuple[float, np.ndarray, bool]:
+    """(baseline B (metres), R_rect (3, 3) world→rectified camera, whether ``first`` is cam0) of
+    the Fusiello construction; ``a`` is the baseline's image axis (0 x, 1 y)."""
     C1, C2 = np.asarray(first.C, float), np.asarray(second.C, float)
     B = float(np.linalg.norm(C2 - C1))
     if not B > 0:
@@ -314,10 +349,9 @@ def rectify_pair(first: PinholeCamera, second: PinholeCamera, axis: Axis = "hori
     mean_axis = first.R[a] + second.R[a]
     cos = float(e @ mean_axis) / max(float(np.linalg.norm(mean_axis)), 1e-300)
     if abs(cos) < np.cos(np.radians(MAX_AXIS_ANGLE_DEG)):
-        other = AXES[c]
         raise ValueError(f"cameras {first.id!r}, {second.id!r}: the baseline is "
                          f"{np.degrees(np.arccos(min(abs(cos), 1.0))):.1f}° from the image's "
-                         f"{'xy'[a]} axis; is this a {other} pair?")
+                         f"{'xy'[a]} axis; is this a {AXES[1 - a]} pair?")
     first_is_cam0 = cos > 0
     if not first_is_cam0:
         e = -e
@@ -335,10 +369,15 @@ def rectify_pair(first: PinholeCamera, second: PinholeCamera, axis: Axis = "hori
     else:
         y_axis = e
         x_axis = np.cross(y_axis, z)
-    R_rect = np.stack([x_axis, y_axis, z])
+    return B, np.stack([x_axis, y_axis, z]), bool(first_is_cam0)
 
-    width, height = size if size is not None else (first.width, first.height)
-    extent = (float(width), float(height))  # window extent in pixels, edges at −0.5 and W − 0.5
+
+def _rectified_intrinsics(first: PinholeCamera, second: PinholeCamera, R_rect: np.ndarray, a: int,
+                          alpha: float | None, extent: tuple[float, float]) -> tuple[float, float, float, float]:
+    """(f, principal point along the baseline of ``first``, of ``second``, the shared one across
+    it), pixels: the windows of :func:`rectify_pair`'s ``alpha`` over images of ``extent`` =
+    (width, height) pixels (edges at −0.5 and W − 0.5)."""
+    c = 1 - a  # the other image axis, shared by both rectified cameras
     outer1, inner1 = _boxes(_normalised_corners(first, R_rect))
     outer2, inner2 = _boxes(_normalised_corners(second, R_rect))
     # Along the baseline: each camera's own boxes; across: union of outers, intersection of inners.
@@ -369,126 +408,24 @@ def rectify_pair(first: PinholeCamera, second: PinholeCamera, axis: Axis = "hori
         f = (1 - alpha) * f_fill + alpha * f_fit
         m_along = [(1 - alpha) * centre(bi) + alpha * centre(bo) for bi, bo in zip(along_in, along_out)]
         m_across = (1 - alpha) * centre(across_in) + alpha * centre(across_out)
-
     # Principal point: the box centre (normalised m) lands on the window centre (n − 1)/2, since
     # pixel = f·m + p for a rectified camera.
-    p_along = [(extent[a] - 1) / 2 - f * m for m in m_along]  # first, second
-    p_across = (extent[c] - 1) / 2 - f * m_across
-    p0, p1 = (p_along[0], p_along[1]) if first_is_cam0 else (p_along[1], p_along[0])
-    if max_depth is not None:
-        if not max_depth > 0:
-            raise ValueError(f"max_depth must be > 0 metres, got {max_depth}")
-        limit = f * B / max_depth  # d = f·B/Z − doffs ≥ 0 for Z ≤ max_depth iff doffs ≤ f·B/max_depth
-        excess = (p1 - p0) - limit
-        if excess > 0:
-            p0, p1 = p0 + excess / 2, p1 - excess / 2
-    p_first, p_second = (p0, p1) if first_is_cam0 else (p1, p0)
-
-    pair_name = name if name is not None else f"{first.id}_{second.id}"
-    cams, Hs, rots = [], [], []
-    for cam, p in ((first, p_first), (second, p_second)):
-        K = np.array([[f, 0.0, 0.0], [0.0, f, 0.0], [0.0, 0.0, 1.0]])
-        K[a, 2], K[c, 2] = p, p_across
-        R_orig_to_rect = R_rect @ cam.R.T
-        H = K @ R_orig_to_rect @ np.linalg.inv(cam.K)  # x_rect ~ K_rect·R_rect·R^T·K^-1·x_orig
-        if abs(H[2, 2]) > 1e-12:
-            H = H / H[2, 2]
-        cams.append(PinholeCamera(f"{cam.id}_rect_{pair_name}", int(width), int(height), K, R_rect.copy(),
-                                  np.asarray(cam.C, float).copy()))
-        Hs.append(H)
-        rots.append(R_orig_to_rect)
-    return RectifiedPair(axis, pair_name, cams[0], cams[1], Hs[0], Hs[1], B, bool(first_is_cam0), rots[0], rots[1])
+    p_first, p_second = ((extent[a] - 1) / 2 - f * m for m in m_along)
+    return f, p_first, p_second, (extent[c] - 1) / 2 - f * m_across
 
 
-# -- images -------------------------------------------------------------------------------------
-
-INTERPOLATIONS: dict[str, int] = {
-    "nearest": cv2.INTER_NEAREST,
-    "linear": cv2.INTER_LINEAR,
-    "cubic": cv2.INTER_CUBIC,
-    "lanczos4": cv2.INTER_LANCZOS4,
-}
-_CV_DTYPES = (np.uint8, np.uint16, np.int16, np.float32, np.float64)
-
-
-def warp_image(image: np.ndarray, H: np.ndarray, size: tuple[int, int], interpolation: str = "linear",
-               border_value: float = 0.0) -> np.ndarray:
-    """Resample an original image into the rectified frame: ``out(x) = image(H^-1·x)``.
-
-    OpenCV's integer coordinates are pixel centres, as ours are, so ``H`` (original →
-    rectified OpenCV pixels, from :func:`rectify_pair`) goes to ``cv2.warpPerspective``
-    unchanged. Note that OpenCV's bilinear/bicubic resampling quantises the source position to
-    1/32 px (``INTER_BITS = 5``): values land within 1/64 px of where H says. Its "cubic" is
-    Keys' kernel with a = −0.75, which does not reproduce a linear ramp (shifts of up to about
-    0.04 of the ramp's step at fractional positions): prefer "linear" where sub-pixel geometry
-    matters.
-
-    Parameters
-    ----------
-    image : (h, w) or (h, w, C) array
-        uint8, uint16, int16, float32, float64 natively; bool and other integer types go
-        through float64 and come back in their own type (use "nearest" for labels and masks).
-    H : (3, 3) float64
-        Homography original → rectified pixels.
-    size : (width, height)
-        Size of the rectified image, pixels.
-    interpolation : "nearest" | "linear" | "cubic" | "lanczos4"
-    border_value : float
-        Value of rectified pixels whose source point ``H^-1·x`` lies outside the original image
-        area ``[−0.5, w − 0.5] × [−0.5, h − 0.5]`` (e.g. ``np.nan`` for float images); inside
-        it, within half a pixel of the outer pixel centres, the edge pixels are held.
-
-    Returns
-    -------
-    (height, width[, C]) array, the input's dtype.
-    """
-    if interpolation not in INTERPOLATIONS:
-        raise ValueError(f"interpolation must be one of {list(INTERPOLATIONS)}, got {interpolation!r}")
-    img = np.asarray(image)
-    if img.ndim not in (2, 3):
-        raise ValueError(f"image must be (h, w) or (h, w, C), got shape {img.shape}")
-    dtype = img.dtype
-    work = img if dtype.type in _CV_DTYPES else img.astype(np.float64)
-    w, h = int(size[0]), int(size[1])
-    flags = INTERPOLATIONS[interpolation]
-    H = np.asarray(H, dtype=np.float64)
-
-    def warp(channels: np.ndarray) -> np.ndarray:
-        n = 1 if channels.ndim == 2 else channels.shape[2]
-        # Edge pixels replicated, so that a NaN border value cannot leak into valid pixels
-        # through zero interpolation weights; the outside is set afterwards, geometrically.
-        out = cv2.warpPerspective(np.ascontiguousarray(channels), H, (w, h), flags=flags,
-                                  borderMode=cv2.BORDER_REPLICATE)
-        return out.reshape(h, w, n) if channels.ndim == 3 else out
-
-    if work.ndim == 3:
-        # cv2 warps at most 4 channels at a time; (h, w, 1) must keep its channel axis.
-        out = np.concatenate([warp(work[:, :, i : i + 4]) for i in range(0, work.shape[2], 4)], axis=2)
-    else:
-        out = warp(work)
-    outside = ~valid_region(H, (img.shape[1], img.shape[0]), (w, h))
-    out[outside] = border_value
-    if out.dtype != dtype:
-        if dtype == np.bool_:
-            out = out >= 0.5
-        elif np.issubdtype(dtype, np.integer):
-            info = np.iinfo(dtype)
-            out = np.clip(np.rint(out), info.min, info.max).astype(dtype)
-        else:
-            out = out.astype(dtype)
-    return out
-
-
-def valid_region(H: np.ndarray, source_size: tuple[int, int], size: tuple[int, int]) -> np.ndarray:
-    """(height, width) bool: rectified pixels whose centre maps (by ``H^-1``) inside the original
-    image area ``[−0.5, w − 0.5] × [−0.5, h − 0.5]`` (``source_size = (w, h)``)."""
-    w, h = int(size[0]), int(size[1])
-    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
-    x = np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(np.asarray(H, float)).T
-    with np.errstate(divide="ignore", invalid="ignore"):
-        us, vs = x[..., 0] / x[..., 2], x[..., 1] / x[..., 2]
-    sw, sh = source_size
-    return (x[..., 2] > 0) & (us >= -0.5) & (us <= sw - 0.5) & (vs >= -0.5) & (vs <= sh - 0.5)
+def _cap_doffs(p_first: float, p_second: float, first_is_cam0: bool, fB: float,
+               max_depth: float) -> tuple[float, float]:
+    """The principal points along the baseline (first, second), pixels, moved apart by half the
+    excess each so that ``doffs = p1 − p0 ≤ f·B/max_depth`` (``fB`` = f·B, pixel·metres)."""
+    if not max_depth > 0:
+        raise ValueError(f"max_depth must be > 0 metres, got {max_depth}")
+    p0, p1 = (p_first, p_second) if first_is_cam0 else (p_second, p_first)
+    limit = fB / max_depth  # d = f·B/Z − doffs ≥ 0 for Z ≤ max_depth iff doffs ≤ f·B/max_depth
+    excess = (p1 - p0) - limit
+    if excess > 0:
+        p0, p1 = p0 + excess / 2, p1 - excess / 2
+    return (p0, p1) if first_is_cam0 else (p1, p0)
 
 
 # -- ground truth on the rectified cameras --------------------------------------------------------
@@ -551,11 +488,7 @@ def correspondence_errors(pair: RectifiedPair, position0: np.ndarray, disparity0
             uu, vv = x1[inside, 0], x1[inside, 1]
             # bilinear only: the nearest-pixel fallback of _sample would hide a wrong partner
             X1 = sample_image(P1, uu, vv, "bilinear")
-            Wc, Hc = cam1.width, cam1.height
-            u0 = np.clip(np.floor(uu).astype(np.int64), 0, max(Wc - 2, 0))
-            v0 = np.clip(np.floor(vv).astype(np.int64), 0, max(Hc - 2, 0))
-            u1, v1 = np.minimum(u0 + 1, Wc - 1), np.minimum(v0 + 1, Hc - 1)
-            corners = np.stack([P1[v0, u0], P1[v0, u1], P1[v1, u0], P1[v1, u1]], axis=1)  # (n, 4, 3)
+            corners = np.stack(cell_corners(P1, bilinear_cell(uu, vv, cam1.width, cam1.height)), axis=1)  # (n, 4, 3)
             with np.errstate(invalid="ignore"):
                 z = (corners - cam1.C) @ cam1.R[2]  # their depths in cam1
                 smooth = np.isfinite(z).all(axis=1) & (z.max(axis=1) <= z.min(axis=1) * (1 + jump))
@@ -568,7 +501,7 @@ def correspondence_errors(pair: RectifiedPair, position0: np.ndarray, disparity0
 
 
 def disparity_from_depth(depth: np.ndarray, K_rect: np.ndarray | float, baseline: float, doffs: float,
-                         axis: Axis = "horizontal") -> np.ndarray:
+                         axis: Axis = "horizontal", dtype: type = np.float32) -> np.ndarray:
     """Middlebury disparity of a rectified camera's ground-truth depth.
 
     With both rectified cameras sharing R and f, a point at depth Z lies at
@@ -587,10 +520,11 @@ def disparity_from_depth(depth: np.ndarray, K_rect: np.ndarray | float, baseline
     baseline : float, metres
     doffs : float, pixels: ``cx1 − cx0`` (horizontal) or ``cy1 − cy0`` (vertical)
     axis : "horizontal" | "vertical"
+    dtype : float32 (the stored disparity.exr) or float64 (scoring against float64 input)
 
     Returns
     -------
-    (H, W) float32, pixels, d = x0 − x1 (horizontal) or y0 − y1 (vertical); +inf where no
+    (H, W) ``dtype``, pixels, d = x0 − x1 (horizontal) or y0 − y1 (vertical); +inf where no
     surface (Middlebury PFM's "unknown").
     """
     a = _axis_index(axis)
@@ -599,7 +533,7 @@ def disparity_from_depth(depth: np.ndarray, K_rect: np.ndarray | float, baseline
     ok = np.isfinite(Z) & (Z > 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         d = np.where(ok, f * baseline / Z - doffs, np.inf)
-    return d.astype(np.float32)
+    return d.astype(dtype)
 
 
 def depth_from_disparity(disparity: np.ndarray, K_rect: np.ndarray | float, baseline: float, doffs: float,
