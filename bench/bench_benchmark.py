@@ -33,17 +33,19 @@ def sample(scene_file: Path) -> None:
     from generator.render import backend
     from generator.cameras.acquisition import render_units
     from generator.render.scene import build_scene, load_sensor
-    from generator.pipeline.run import _grey_scene, _is_mono
+    from generator.pipeline.pattern_cache import is_mono
+    from generator.pipeline.plan import grey_scene
     from generator.render.image import render_image
-    from generator.sensor.legacy import deliver_png16
+    from generator.scene.sensor import IDEAL_SENSOR
+    from generator.sensor.model import deliver
     from generator.truth.cast import cast_truth
     from generator import io
     import bench_render
 
     scene, geometry, cameras, shots = load_model(scene_file, 1.0, None)
     patterns = bench_render._MODEL["patterns"]
-    grey = _grey_scene(scene)
-    units = render_units(shots, lambda s: grey and s.projector is not None and _is_mono(patterns.image(s)),
+    grey = grey_scene(scene)
+    units = render_units(shots, lambda s: grey and s.projector is not None and is_mono(patterns.image(s)),
                          pack=scene.render.pack_channels)
     by_block: dict[str, list] = defaultdict(list)
     for u in units:
@@ -69,7 +71,7 @@ def sample(scene_file: Path) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         io.write_exr_rgb(Path(tmp) / "x.exr", rgb)
-        io.write_png(Path(tmp) / "x.png", deliver_png16(rgb)[0])
+        io.write_png(Path(tmp) / "x.png", deliver(rgb, IDEAL_SENSOR, seed=0).image)
         t_write = time.perf_counter() - t0
     n_images = len(shots)
     total_render = sum(len(by_block[b]) * per_unit[b] for b in by_block)

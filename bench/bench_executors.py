@@ -31,7 +31,7 @@ SCENE = {
 def main() -> None:
     from distributed import LocalCluster
 
-    from generator.pipeline.run import Overrides, render_dataset
+    from generator.pipeline import Overrides, render_dataset
 
     over = Overrides(resolution_scale=0.25)
     with tempfile.TemporaryDirectory() as tmp:

@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 
 from generator.dataset import reader as dataset
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 
 def scene(pack: bool, width: int, height: int, spp: int) -> dict:
@@ -63,7 +63,7 @@ def main() -> None:
                 if r:
                     times[pack].append(time.perf_counter() - t0)
         a, b = dataset.load(roots[True]), dataset.load(roots[False])
-        same = all(np.array_equal(a.image(s["id"]), b.image(s["id"])) for s in a.shots)
+        same = all(np.array_equal(a.image(s.id), b.image(s.id)) for s in a.shots)
         n = len(a.shots)
     packed, separate = statistics.median(times[True]), statistics.median(times[False])
     print(f"structured light: {n} frames, camera {width}×{height}, {spp} spp, projector 1024×768, "

@@ -68,7 +68,7 @@ def pass_miss(ok: bool) -> str:
 
 
 def overrides_for(resolution_scale: float, spp: int | None):
-    from generator.pipeline.run import Overrides
+    from generator.pipeline import Overrides
 
     return Overrides(spp=spp, resolution_scale=None if resolution_scale == 1.0 else resolution_scale)
 
@@ -78,13 +78,13 @@ def load_model(scene_file: Path, resolution_scale: float, spp: int | None):
     from generator.scene import config as cfg
     from generator.cameras.acquisition import expand
     from generator.scene.geometry import scene_geometry
-    from generator.pipeline.run import apply_overrides
+    from generator.pipeline.overrides import apply_overrides
 
-    from generator.pipeline.run import _Patterns
+    from generator.pipeline.pattern_cache import PatternCache
 
     scene = apply_overrides(cfg.load_scene(scene_file), overrides_for(resolution_scale, spp))
     geometry = scene_geometry(scene, scene_file)
-    patterns = _Patterns(scene, scene_file)
+    patterns = PatternCache(scene, scene_file)
     cameras, projectors, shots = expand(scene, patterns.frames)
     _MODEL.update(patterns=patterns, projectors=projectors)
     return scene, geometry, cameras, shots
@@ -148,8 +148,9 @@ def bare_child(args) -> int:
     from generator.scene import config as cfg
     from generator import io
     from generator.truth import cast as gt
-    from generator.pipeline.run import TRUTH_LAYERS
-    from generator.sensor.legacy import deliver_png16
+    from generator.truth.layers import TRUTH_LAYERS
+    from generator.scene.sensor import IDEAL_SENSOR
+    from generator.sensor.model import deliver
 
     out = Path(args.bare_child_dir)
     written: list[Path] = []
@@ -183,8 +184,7 @@ def bare_child(args) -> int:
     t0 = time.perf_counter()
     for shot, rgb in zip(shots, images):
         io.write_exr_rgb(out / f"{shot.id}.exr", rgb)
-        png, _ = deliver_png16(rgb)
-        io.write_png(out / f"{shot.id}.png", png)
+        io.write_png(out / f"{shot.id}.png", deliver(rgb, IDEAL_SENSOR, seed=0).image)
         written += [out / f"{shot.id}.exr", out / f"{shot.id}.png"]
     image_write = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -362,7 +362,7 @@ def loglog_fit(x, y) -> tuple[float, float]:
 
 def sampler_study(args) -> dict:
     from generator.render import backend
-    from generator.render.scene import build_scene, load_sensor
+    from generator.render.scene import load_sensor
     from generator.render.image import render_image
     from generator.truth.cast import cast_truth
 

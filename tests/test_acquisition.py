@@ -12,7 +12,7 @@ import yaml
 from generator.scene import config as cfg
 from generator.dataset import reader as dataset
 from generator.cameras.acquisition import block_cameras, expand
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 INTR = {"width": 96, "height": 72, "fx": 100.0, "fy": 100.0, "cx": 47.5, "cy": 35.5}
 TT_INTR = {**INTR, "fx": 300.0, "fy": 300.0}
@@ -76,7 +76,7 @@ def test_turntable_equals_turning_the_objects(tmp_path, mitsuba):
     path = tmp_path / "tt.yaml"
     path.write_text(yaml.safe_dump(data))
     tt = dataset.load(render_dataset(path, tmp_path / "tt"))
-    assert [s["id"] for s in tt.shots] == ["tt_00", "tt_01", "tt_02", "tt_03"]
+    assert [s.id for s in tt.shots] == ["tt_00", "tt_01", "tt_02", "tt_03"]
     k = 3
     # turn the box by k·9° about the z axis through the origin: its centre moves, it yaws
     a = np.radians(9.0 * k)
@@ -130,8 +130,8 @@ def photometric(tmp_path_factory, mitsuba):
 
 
 def test_photometric_set_is_written(photometric):
-    assert [s["id"] for s in photometric.shots] == ["ps_cam__l0", "ps_cam__l1", "ps_cam__l2"]
-    assert all(s["lights"] == [f"l{i}"] and s["projector"] is None for i, s in enumerate(photometric.shots))
+    assert [s.id for s in photometric.shots] == ["ps_cam__l0", "ps_cam__l1", "ps_cam__l2"]
+    assert all(s.lights == (f"l{i}",) and s.projector is None for i, s in enumerate(photometric.shots))
     table = json.loads((photometric.root / "photometric/ps.json").read_text())
     assert [row["light"] for row in table["images"]] == ["l0", "l1", "l2"]
     d = np.array(table["images"][0]["direction"])
@@ -170,7 +170,7 @@ def test_photometric_stereo_recovers_normals(photometric):
 
 
 def test_sweep_tables_and_pairs(tmp_path):
-    from generator.pipeline.run import _write_block_tables
+    from generator.pipeline.tables import write_block_tables
 
     data = _base(acquisition=[
         {"id": "bs", "type": "baseline_sweep", "intrinsics": INTR, "baselines": [0.1, 0.2, 0.4],
@@ -181,7 +181,7 @@ def test_sweep_tables_and_pairs(tmp_path):
     assert list(cameras) == ["bs_base", "bs_b0", "bs_b1", "bs_b2", "ds_0_left", "ds_0_right", "ds_1_left", "ds_1_right"]
     written = []
     for block in scene.acquisition:
-        written += _write_block_tables(tmp_path, block, cameras)
+        written += write_block_tables(tmp_path, block, cameras)
     assert "tables/bs_sweep.csv" in written and "tables/bs_pairs.json" in written
     sweep = json.loads((tmp_path / "tables/bs_sweep.json").read_text())["rows"]
     # circle path at R = 1 m: the chord B gives the intersection angle 2·asin(B/2) exactly

@@ -7,7 +7,7 @@ import json
 import pytest
 import yaml
 
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 from .test_resume import SCENE
 

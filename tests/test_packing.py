@@ -9,7 +9,7 @@ import yaml
 
 from generator.dataset import reader as dataset
 from generator import io
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 
 def _scene(pack: bool, albedo=0.8) -> dict:
@@ -39,29 +39,29 @@ def _render(tmp_path, name, data):
 def test_packed_equals_separate(tmp_path, mitsuba):
     packed = _render(tmp_path, "packed", _scene(True))
     separate = _render(tmp_path, "separate", _scene(False))
-    shots = [s["id"] for s in packed.shots]
+    shots = [s.id for s in packed.shots]
     # the benchmark's 10 + 9 recipe at 64×48: 6 column bits, 5 row bits (2-px rows), white, black
     assert len(shots) == 6 + 5 + 2
-    jobs = [j for j in packed.manifest["jobs"] if j.startswith("shot/")]
+    jobs = [j for j in packed.manifest.jobs if j.startswith("shot/")]
     assert len(jobs) == 5  # 13 frames in units of at most 3
-    assert packed.shot(shots[0])["packed_with"] == shots[:3]
-    assert "packed_with" not in separate.shot(shots[0])
+    assert packed.shot(shots[0]).packed_with == tuple(shots[:3])
+    assert separate.shot(shots[0]).packed_with is None
     for sid in shots:
         a, b = packed.image(sid), separate.image(sid)
         assert np.array_equal(a, b), sid  # bit for bit
         assert np.array_equal(packed.image(sid, "png"), separate.image(sid, "png")), sid  # same exposure too
-        assert packed.shot(sid)["seed"] == separate.shot(sid)["seed"]
-    exposures = {packed.manifest["exposure"][sid] for sid in shots}
+        assert packed.shot(sid).seed == separate.shot(sid).seed
+    exposures = {packed.manifest.exposure[sid] for sid in shots}
     assert len(exposures) == 1  # one exposure for the whole sequence, as a real capture
-    assert packed.shot(shots[3])["projector"]["kind"] == "gray"
+    assert packed.shot(shots[3]).projector.kind == "gray"
     white = packed.image(shots[-2])
     assert white.mean() > 10 * packed.image(shots[-1]).mean()  # the white reference is lit, black is not
 
 
 def test_colour_scene_is_not_packed(tmp_path, mitsuba):
     ds = _render(tmp_path, "colour", _scene(True, albedo=[0.8, 0.7, 0.6]))
-    assert all("packed_with" not in s for s in ds.shots)
+    assert all(s.packed_with is None for s in ds.shots)
     jobs = json.loads((ds.root / "manifest.json").read_text())["jobs"]
     assert len([j for j in jobs if j.startswith("shot/")]) == 13
-    img = io.read_exr(ds.root / ds.shots[-2]["images"]["exr"])
+    img = io.read_exr(ds.root / ds.shots[-2].images.exr)
     assert img["R"].mean() > img["B"].mean()  # the colour is really rendered

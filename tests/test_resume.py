@@ -11,12 +11,11 @@ import subprocess
 import sys
 import time
 
-import pytest
 import yaml
 
 from generator.cli import app as cli
 from generator import io
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 POSE = {"look_at": [0.0, 0.0, 0.05]}
 SCENE = {
@@ -101,7 +100,7 @@ def test_changed_light_rerenders_only_its_shots(tmp_path, mitsuba, capsys):
 def test_write_failure_is_a_clear_error(tmp_path, mitsuba, monkeypatch, capsys):
     import errno
 
-    from generator.pipeline import run as pipeline
+    from generator.pipeline import delivery
 
     path = tmp_path / "scene.yaml"
     data = json.loads(json.dumps(SCENE))
@@ -111,7 +110,7 @@ def test_write_failure_is_a_clear_error(tmp_path, mitsuba, monkeypatch, capsys):
     def full_disk(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(pipeline, "_write_unit", full_disk)
+    monkeypatch.setattr(delivery, "write_unit", full_disk)
     assert cli.main(["render", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "No space left on device" in err and "run again to resume" in err and "Traceback" not in err

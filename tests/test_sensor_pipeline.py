@@ -6,7 +6,7 @@ import numpy as np
 import yaml
 
 from generator.dataset import reader as dataset
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 
 def _scene(sensor: dict) -> dict:
@@ -62,4 +62,4 @@ def test_a_sequence_keeps_the_sensors_exposure_rule(tmp_path, mitsuba):
     path.write_text(yaml.safe_dump(data))
     ds = dataset.load(render_dataset(path, tmp_path / "seq"))
     assert len(ds.shots) > 10
-    assert set(ds.manifest["exposure"].values()) == {1.0}
+    assert set(ds.manifest.exposure.values()) == {1.0}

@@ -25,8 +25,9 @@ import yaml
 
 from generator.cli import app as cli
 from generator.dataset import reader as dataset
+from generator.dataset.manifest import ShotEntry
 from generator import io
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 
 from .conftest import ROOT, SCENES
 
@@ -83,7 +84,7 @@ def sphere_on_plane(tmp_path_factory, mitsuba):
 
 def _projector_uv(ds: dataset.Dataset, cam: str, pid: str = "lcd") -> np.ndarray:
     """(H, W, 2) float64 truth projector pixel (u, v); NaN where the projector does not light."""
-    ch = io.read_exr(ds.root / ds.manifest["truth"][cam][f"projector_{pid}_uv"])
+    ch = io.read_exr(ds.root / ds.manifest.layers(cam)[f"projector_{pid}_uv"])
     return np.stack([ch["u"], ch["v"]], axis=-1).astype(np.float64)
 
 
@@ -99,21 +100,21 @@ def _stripe_px(axis: str) -> int:
     return int(params.get(f"{axis}_stripe_px") or 1)
 
 
-def _coding_shots(ds: dataset.Dataset, cam: str, pattern: str) -> list[dict]:
-    return [s for s in ds.shots if s["camera"] == cam and s["projector"] and s["projector"]["pattern"] == pattern]
+def _coding_shots(ds: dataset.Dataset, cam: str, pattern: str) -> list[ShotEntry]:
+    return [s for s in ds.shots if s.camera == cam and s.projector and s.projector.pattern == pattern]
 
 
 def decode_graycode(ds: dataset.Dataset, cam: str, axis: str) -> tuple[np.ndarray, int]:
     """(code (H, W) int64, number of bits) of one axis: bit = regular > inverse, Gray → binary."""
-    shots = [s for s in _coding_shots(ds, cam, GRAYCODE) if s["projector"]["axis"] == axis]
-    regular = {s["projector"]["bit"]: s for s in shots if not s["projector"]["inverse"]}
-    inverse = {s["projector"]["bit"]: s for s in shots if s["projector"]["inverse"]}
+    shots = [s for s in _coding_shots(ds, cam, GRAYCODE) if s.projector.axis == axis]
+    regular = {s.projector.bit: s for s in shots if not s.projector.inverse}
+    inverse = {s.projector.bit: s for s in shots if s.projector.inverse}
     bits = len(regular)
     assert bits > 0 and sorted(regular) == sorted(inverse) == list(range(bits))
     gray = None
     for b in range(bits):  # bit 0 is the most significant
-        reg = ds.image(regular[b]["id"]).astype(np.float64).sum(axis=-1)
-        inv = ds.image(inverse[b]["id"]).astype(np.float64).sum(axis=-1)
+        reg = ds.image(regular[b].id).astype(np.float64).sum(axis=-1)
+        inv = ds.image(inverse[b].id).astype(np.float64).sum(axis=-1)
         bit = (reg > inv).astype(np.int64)
         gray = bit if gray is None else (gray << 1) | bit
     binary = gray.copy()  # b_i = g_i XOR b_(i+1), from the most significant bit down
@@ -207,9 +208,9 @@ def _spectrum_levels(i: np.ndarray, n: int, g_max: int = 256) -> np.ndarray:
 @pytest.mark.parametrize("frame", [f"{SPECTRUM}_col_02", f"{SPECTRUM}_row_01"])
 def test_color_spectrum_colours_match_the_pattern_on_a_plane(plane, frame):
     shot = plane.shot(f"cam__{frame}")
-    meta = shot["projector"]
-    assert meta["pattern"] == SPECTRUM and meta["frame"] == frame and shot["lights"] == []
-    axis, level = meta["axis"], meta["bit"]
+    meta = shot.projector
+    assert meta.pattern == SPECTRUM and meta.frame == frame and shot.lights == ()
+    axis, level = meta.axis, meta.bit
     n = 2 ** (level + 1) - 1  # level k → n = 2^(k+1) − 1, i = 0 … n: n + 1 equal stripes
     size, k = (PW, 0) if axis == "col" else (PH, 1)
     uv = _projector_uv(plane, "cam")
@@ -224,7 +225,7 @@ def test_color_spectrum_colours_match_the_pattern_on_a_plane(plane, frame):
     interior[[0, -1], :] = interior[:, [0, -1]] = False
     assert interior.sum() > 0.5 * lit.sum() and len(np.unique(stripe[interior])) == n + 1
     S = _spectrum_levels(stripe[interior], n)
-    rgb = plane.image(shot["id"]).astype(np.float64)[interior]
+    rgb = plane.image(shot.id).astype(np.float64)[interior]
     white = plane.image(f"cam__{GRAYCODE}_white").astype(np.float64)[interior]
     # the ratios S_R : S_G : S_B, each channel relative to the pixel's largest
     ratio_err = np.abs(rgb / rgb.max(axis=-1, keepdims=True) - S / S.max(axis=-1, keepdims=True))
@@ -250,23 +251,23 @@ def shipped(tmp_path_factory, mitsuba):
 
 def test_shipped_scene_renders_and_lists_every_coding_shot(shipped):
     ds = shipped
-    assert ds.manifest["complete"] and ds.verify() == []
+    assert ds.manifest.complete and ds.verify() == []
     assert set(ds.cameras) == {"left", "right"}
-    shots = {s["id"]: s for s in ds.shots}
+    shots = {s.id: s for s in ds.shots}
     per_camera = 40 + 19 + 1  # graycode_inverse 2·(10 + 9) + white + black; colour spectrum 10 + 9; lit
     assert len(shots) == 2 * per_camera
     for s in ds.shots:
-        p = s["projector"]
+        p = s.projector
         if p is None:
-            assert s["id"] == f"{s['camera']}__lit" and s["lights"] == ["key", "room"]
+            assert s.id == f"{s.camera}__lit" and s.lights == ("key", "room")
             continue
-        assert set(p) >= {"id", "pattern", "frame", "index", "bit", "axis", "inverse"}
-        assert p["id"] == "lcd" and s["lights"] == [] and s["id"] == f"{s['camera']}__{p['frame']}"
+        assert set(p.to_json()) >= {"id", "pattern", "frame", "index", "bit", "axis", "inverse"}
+        assert p.id == "lcd" and s.lights == () and s.id == f"{s.camera}__{p.frame}"
     for cam in ("left", "right"):
         gray = _coding_shots(ds, cam, GRAYCODE)
-        assert [s["projector"]["index"] for s in gray] == list(range(40))
-        assert sum(s["projector"]["axis"] == "col" for s in gray) == 20  # 10 bits and their inverses
-        assert sum(s["projector"]["axis"] == "row" for s in gray) == 18  # 9 bits (2-px rows) and inverses
+        assert [s.projector.index for s in gray] == list(range(40))
+        assert sum(s.projector.axis == "col" for s in gray) == 20  # 10 bits and their inverses
+        assert sum(s.projector.axis == "row" for s in gray) == 18  # 9 bits (2-px rows) and inverses
         assert len(_coding_shots(ds, cam, SPECTRUM)) == 19
     G, C = GRAYCODE, SPECTRUM
     expect = {  # shot id → (pattern, index, bit, axis, inverse)
@@ -284,10 +285,10 @@ def test_shipped_scene_renders_and_lists_every_coding_shot(shipped):
     for sid, (pattern, index, bit, axis, inverse) in expect.items():
         want = {"id": "lcd", "pattern": pattern, "frame": sid.split("__")[1], "index": index, "bit": bit,
                 "axis": axis, "inverse": inverse}
-        assert {k: shots[sid]["projector"][k] for k in want} == want, sid  # keys may be added (DESIGN.md)
+        assert {k: getattr(shots[sid].projector, k) for k in want} == want, sid
     # tiny images, with the projector truth beside the usual layers
     left = ds.image("left__graycode_inverse_white")
     assert left.shape == (45, 68, 3) and np.isfinite(left).all() and left.max() > 0
     for cam in ("left", "right"):
-        assert {"projector_lcd_uv", "shadow_lcd", "shadow_key", "noshadow"} <= set(ds.manifest["truth"][cam])
+        assert {"projector_lcd_uv", "shadow_lcd", "shadow_key", "noshadow"} <= set(ds.manifest.layers(cam))
         assert _lit(ds, cam).mean() > 0.5  # the projector covers most of each view

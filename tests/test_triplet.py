@@ -10,8 +10,7 @@ import pytest
 import yaml
 
 from generator.dataset import reader as dataset
-from generator.cameras.camera import PinholeCamera
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 from generator.cameras.rectify import correspondence_errors, rectify_pair
 
 
@@ -47,28 +46,29 @@ def speckle(tmp_path_factory, mitsuba):
 
 
 def _pair(ds, name):
-    entry = ds.manifest["pairs"][name]
-    return entry, ds.cameras[entry["cam0"]], ds.cameras[entry["cam1"]]
+    entry = ds.manifest.pairs[name]
+    return entry, ds.cameras[entry.cam0], ds.cameras[entry.cam1]
 
 
 def test_rectified_pairs_are_written(speckle):
-    assert set(speckle.manifest["pairs"]) == {"narrow_lc", "narrow_ct"}
+    assert set(speckle.manifest.pairs) == {"narrow_lc", "narrow_ct"}
     lc, left, right = _pair(speckle, "narrow_lc")
-    assert lc["axis"] == "horizontal" and lc["from"] == ["narrow_left", "narrow_center"]
-    assert left.id == "narrow_left_rect_narrow_lc" and abs(lc["baseline"] - 0.1) < 1e-12
+    assert lc.axis == "horizontal" and lc.sources == ("narrow_left", "narrow_center")
+    assert left.id == "narrow_left_rect_narrow_lc" and abs(lc.baseline - 0.1) < 1e-12
     info = json.loads((speckle.root / "cameras" / f"{left.id}.json").read_text())["rectified"]
     assert info["from"] == "narrow_left" and np.array(info["H"]).shape == (3, 3)
-    rect = [s for s in speckle.shots if s.get("rectified_from") == "narrow_left"]
-    assert [s["id"] for s in rect] == ["narrow_left_rect_narrow_lc"]
+    rect = [s for s in speckle.shots if s.rectified_from == "narrow_left"]
+    assert [s.id for s in rect] == ["narrow_left_rect_narrow_lc"]
+    assert rect[0].pair == "narrow_lc" and rect[0].camera == left.id
     for layer in ("disparity", "occlusion", "nonocc", "discontinuity", "depth"):
-        assert layer in speckle.manifest["truth"][left.id]
+        assert layer in speckle.manifest.layers(left.id)
 
 
 @pytest.mark.parametrize("name", ["narrow_lc", "narrow_ct"])
 def test_rectification_and_disparity_truth(speckle, name):
     entry, cam0, cam1 = _pair(speckle, name)
-    first, second = (speckle.cameras[i] for i in entry["from"])
-    pair = rectify_pair(first, second, entry["axis"], name=name, max_depth=2.5 * np.linalg.norm([0, 0.9, 0.71]))
+    first, second = (speckle.cameras[i] for i in entry.sources)
+    pair = rectify_pair(first, second, entry.axis, name=name, max_depth=2.5 * np.linalg.norm([0, 0.9, 0.71]))
     assert np.allclose(pair.cam0.K, cam0.K) and np.allclose(pair.cam0.R, cam0.R)
     P0 = speckle.truth(cam0.id, "position")
     d0 = speckle.truth(cam0.id, "disparity")
@@ -85,9 +85,9 @@ def test_rectification_and_disparity_truth(speckle, name):
 
 def _sgbm_share(ds, name):
     entry, cam0, cam1 = _pair(ds, name)
-    shot0 = next(s for s in ds.shots if s["camera"] == cam0.id)
-    shot1 = next(s for s in ds.shots if s["camera"] == cam1.id)
-    im0, im1 = (cv2.cvtColor((ds.image(s["id"], "png") >> 8).astype(np.uint8), cv2.COLOR_RGB2GRAY)
+    shot0 = next(s for s in ds.shots if s.camera == cam0.id)
+    shot1 = next(s for s in ds.shots if s.camera == cam1.id)
+    im0, im1 = (cv2.cvtColor((ds.image(s.id, "png") >> 8).astype(np.uint8), cv2.COLOR_RGB2GRAY)
                 for s in (shot0, shot1))
     d_true = ds.truth(cam0.id, "disparity")
     finite = d_true[np.isfinite(d_true)]

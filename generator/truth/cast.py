@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from generator.cameras.camera import PinholeCamera
-from generator.render.scene import shape_key
+from generator.scene.geometry import shape_key
 
 
 def _intersect_jit(mi, dr, mi_scene, origin: np.ndarray, dirs: np.ndarray, shape_index: dict[str, int]):

@@ -7,6 +7,19 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+# The discontinuity band the dataset ships (truth/<camera>/discontinuity.png) uses these.
+DISCONTINUITY_THRESHOLD = 0.01  # relative
+DISCONTINUITY_WIDTH = 2  # dilation radius, pixels
+
+
+def grey8(image: np.ndarray) -> np.ndarray:
+    """(H, W) float64 grey levels on an 8-bit scale (0..255) of a delivered image: the mean of
+    its channels ((H, W, 3)) or the one channel ((H, W)), integer full scale → 255."""
+    raw = np.asarray(image)
+    full = float(np.iinfo(raw.dtype).max) if np.issubdtype(raw.dtype, np.integer) else 1.0
+    grey = raw.astype(np.float64)
+    return (grey.mean(axis=-1) if grey.ndim == 3 else grey) * 255.0 / full
+
 
 def textureless(grey8: np.ndarray, window: int, threshold: float) -> np.ndarray:
     """(H, W) bool: the squared horizontal forward difference of the grey image (8-bit levels),
@@ -19,7 +32,8 @@ def textureless(grey8: np.ndarray, window: int, threshold: float) -> np.ndarray:
     return uniform_filter(dx**2, size=window, mode="nearest") < threshold
 
 
-def discontinuity_mask(depth: np.ndarray, threshold: float = 0.01, width: int = 2) -> np.ndarray:
+def discontinuity_mask(depth: np.ndarray, threshold: float = DISCONTINUITY_THRESHOLD,
+                       width: int = DISCONTINUITY_WIDTH) -> np.ndarray:
     """Depth-discontinuity band.
 
     Two 4-neighbours a, b jump when exactly one of them has a surface, or when the step between

@@ -5,28 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from generator.cameras.camera import PinholeCamera
-from generator.raster import sample_image
-
-
-def _sample_depth(D: np.ndarray, u: np.ndarray, v: np.ndarray, jump: float) -> np.ndarray:
-    """(N,) depth at (u, v): bilinear where the four neighbouring centres are finite and within
-    ``jump`` (relative) of each other, else the nearest pixel's."""
-    Hh, W = D.shape
-    uc, vc = np.clip(u, 0, W - 1), np.clip(v, 0, Hh - 1)
-    u0 = np.clip(np.floor(uc).astype(np.int64), 0, max(W - 2, 0))
-    v0 = np.clip(np.floor(vc).astype(np.int64), 0, max(Hh - 2, 0))
-    u1, v1 = np.minimum(u0 + 1, W - 1), np.minimum(v0 + 1, Hh - 1)
-    q = np.stack([D[v0, u0], D[v0, u1], D[v1, u0], D[v1, u1]], axis=1)
-    q = np.where(np.isfinite(q) & (q > 0), q, np.inf)
-    lo, hi = q.min(axis=1), q.max(axis=1)
-    fu, fv = uc - u0, vc - v0
-    with np.errstate(invalid="ignore"):
-        bil = (1 - fv) * ((1 - fu) * q[:, 0] + fu * q[:, 1]) + fv * ((1 - fu) * q[:, 2] + fu * q[:, 3])
-        smooth = np.isfinite(hi) & (hi <= lo * (1 + jump))
-    return np.where(smooth, bil, sample_image(D, u, v, "nearest"))
-
-
-SAMPLINGS = ("bilinear", "nearest")
+from generator.raster import SAMPLE_MODES, sample_depth, sample_image
 
 
 def occlusion_mask(position: np.ndarray, camera: PinholeCamera, other: PinholeCamera, depth_other: np.ndarray,
@@ -67,8 +46,8 @@ def occlusion_mask(position: np.ndarray, camera: PinholeCamera, other: PinholeCa
     (H, W) bool, True where the point exists and is not seen by ``other``; False where
     ``camera`` sees no surface (no ground truth there, see :func:`nonocc_mask`).
     """
-    if sampling not in SAMPLINGS:
-        raise ValueError(f"sampling must be one of {list(SAMPLINGS)}, got {sampling!r}")
+    if sampling not in SAMPLE_MODES:
+        raise ValueError(f"sampling must be one of {list(SAMPLE_MODES)}, got {sampling!r}")
     P = np.asarray(position, dtype=np.float64)
     if P.shape != (camera.height, camera.width, 3):
         raise ValueError(f"position must be ({camera.height}, {camera.width}, 3) for camera {camera.id!r}, "
@@ -90,7 +69,7 @@ def occlusion_mask(position: np.ndarray, camera: PinholeCamera, other: PinholeCa
     if sampling == "nearest":
         sampled = sample_image(D, u[inside], v[inside], "nearest")
     else:
-        sampled = _sample_depth(D, u[inside], v[inside], jump)
+        sampled = sample_depth(D, u[inside], v[inside], jump)
     with np.errstate(invalid="ignore"):
         hidden[inside] = sampled < z[inside] * (1 - tol)
     out[np.flatnonzero(has)] = hidden

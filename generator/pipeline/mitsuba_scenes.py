@@ -1,0 +1,98 @@
+"""The Mitsuba work of a plan's jobs: the scenes (one per lighting condition), a render unit's
+radiance and a camera's truth. Mitsuba comes in as the ``mi, dr`` arguments (render.backend)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from generator.pipeline.pattern_cache import mono
+from generator.pipeline.plan import Plan
+from generator.truth.layers import truth_outputs
+
+
+class MitsubaScenes:
+    """The Mitsuba scenes of a plan, one per lighting condition (built once), with the projector
+    texture of the unit being rendered set in place."""
+
+    def __init__(self, plan: Plan, mi, dr):
+        self.plan, self.mi, self.dr = plan, mi, dr
+        self.scenes: dict[tuple, object] = {}
+        self.current: dict[tuple, tuple] = {}  # condition → the pattern frames its texture shows
+        self.traversals: dict = {}  # lives as long as `scenes`, so the ids it is keyed by stay unique
+        self.positions: dict[str, np.ndarray] = {}  # camera id → its distorted sample positions
+
+    def _texture(self, unit) -> np.ndarray:
+        """The projector texture of a unit: its frame, or one monochrome frame per channel."""
+        from generator.cameras.projector import projector_texture
+
+        shot, patterns = unit[0], self.plan.patterns
+        p = next(p for p in self.plan.scene.projectors if p.id == shot.projector)
+        if len(unit) == 1:
+            image = patterns.image(shot)
+        else:
+            frames = [mono(patterns.image(s)) for s in unit]
+            frames += [np.zeros_like(frames[0])] * (3 - len(frames))
+            image = np.stack(frames, axis=-1)
+        return projector_texture(image, p.fill_factor)
+
+    def get(self, unit=None, objects: tuple[str, ...] | None = None):
+        """The scene of a unit's condition with its projector frame(s) set; without a unit, the
+        scene without lights and projector that sees ``objects`` (None: all), for truth."""
+        from generator.render.scene import build_scene, set_projector_texture
+
+        plan, mi, dr = self.plan, self.mi, self.dr
+        shot = unit[0] if unit else None
+        condition = shot.condition if shot is not None else ((), None, objects)
+        texture, key = None, None
+        if shot is not None and shot.projector is not None:
+            texture = self._texture(unit)
+            key = tuple((s.pattern, s.frame.index) for s in unit)
+        if condition not in self.scenes:
+            proj = (shot.projector, plan.projectors[shot.projector], texture) if texture is not None else None
+            self.scenes[condition] = build_scene(mi, dr, plan.scene, plan.geometry, lights=list(condition[0]),
+                                                 projector=proj, objects=condition[2])
+        elif texture is not None and self.current.get(condition) != key:
+            set_projector_texture(mi, self.scenes[condition], shot.projector, texture, self.traversals)
+        if texture is not None:
+            self.current[condition] = key
+        return self.scenes[condition]
+
+
+def render_unit(plan: Plan, scenes: MitsubaScenes, unit) -> np.ndarray:
+    """(H, W, 3) float32 linear radiance of one render unit.
+
+    A camera with lens distortion is rendered as an oversampled pinhole image covering the whole
+    distorted frame, then resampled exactly into the distorted pixels (area average of
+    oversample² sub-positions per pixel, each undistorted exactly: generator.cameras.distortion).
+    """
+    from generator.cameras.distortion import distorted_sample_positions, oversampled_camera, resample_to_distorted
+    from generator.render.image import render_image
+    from generator.render.scene import load_sensor
+
+    first = unit[0]
+    s = plan.scene.render
+    cam = plan.cameras[first.camera]
+    if cam.distortion is None:
+        sensor = load_sensor(scenes.mi, scenes.dr, cam, s.spp, s.sampler)
+        return render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
+    factor = plan.sensors[cam.id].oversample
+    K_over, (w, h) = oversampled_camera(cam.K, cam.width, cam.height, cam.distortion, factor)
+    pinhole = replace(cam, width=w, height=h, K=K_over, distortion=None)
+    sensor = load_sensor(scenes.mi, scenes.dr, pinhole, s.spp, s.sampler)
+    over = render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
+    size = (cam.width, cam.height)
+    if cam.id not in scenes.positions:
+        scenes.positions[cam.id] = distorted_sample_positions(K_over, cam.K, cam.distortion, size, factor)
+    return resample_to_distorted(over, K_over, cam.K, cam.distortion, size, factor,
+                                 positions=scenes.positions[cam.id]).astype(np.float32)
+
+
+def camera_truth(plan: Plan, scenes: MitsubaScenes, camera_id: str, layers: dict[str, str]) -> list:
+    """Ray-cast the truth of one camera into ``layers`` (truth.layers.truth_outputs), in the
+    scene of the objects it sees (a rectified camera: those its original sees)."""
+    cam = plan.cameras[camera_id]
+    mi_scene = scenes.get(None, plan.objects_in_view(camera_id))
+    return truth_outputs(scenes.mi, scenes.dr, mi_scene, cam, len(plan.scene.objects), plan.projectors,
+                         plan.point_lights, layers)
