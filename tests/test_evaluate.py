@@ -14,20 +14,15 @@ import numpy as np
 import pytest
 import trimesh
 
-from generator.dataset import reader as dataset
 from generator import io
+from generator.dataset import reader as dataset
 from generator.errors import UserError
-from generator.evaluate.core import (
-    Reconstruction,
-    Settings,
-    default_output,
-    depth_discontinuities,
-    evaluate,
-    write_evaluation,
-)
-from generator.truth.masks import textureless
-from generator.evaluate.inputs import write_colored_ply, write_pfm
-from generator.pipeline.run import Overrides, render_dataset
+from generator.evaluate.core import evaluate
+from generator.evaluate.results import default_output, write_evaluation
+from generator.evaluate.settings import Reconstruction, Settings
+from generator.io import write_pfm
+from generator.pipeline import Overrides, render_dataset
+from generator.truth.masks import discontinuity_mask, grey8, textureless
 
 from .conftest import ROOT, SCENES
 
@@ -56,7 +51,8 @@ def _masks(result):
 def test_import_loads_no_renderer():
     code = ("import sys, generator.evaluate.core, generator.cli.evaluate, generator.evaluate.inputs, "
             "generator.evaluate.metrics, generator.evaluate.surface, generator.evaluate.register, "
-            "generator.evaluate.report; "
+            "generator.evaluate.report, generator.evaluate.neighbourhoods, generator.evaluate.intersections, "
+            "generator.dataset.manifest; "
             "bad = [m for m in sys.modules if m.split('.')[0] in ('mitsuba', 'drjit')]; "
             "print(bad); sys.exit(1 if bad else 0)")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
@@ -183,7 +179,7 @@ def test_truth_cloud_scores_perfectly(sphere, tmp_path):
     root, ds = sphere
     p = ds.truth("cam0", "position").reshape(-1, 3).astype(np.float64)
     p = p[np.isfinite(p).all(axis=1)]
-    write_colored_ply(tmp_path / "gt.ply", p, np.zeros((len(p), 3), np.uint8), np.zeros(len(p)))
+    io.write_ply(tmp_path / "gt.ply", {"x y z": p})
     result = evaluate(root, Reconstruction("cloud", tmp_path / "gt.ply"))
     s = result.report["figures"]["surface"]
     assert s["accuracy"]["n"] == len(p) and s["accuracy"]["rms"] < 1e-6 and s["accuracy"]["outliers"] == 0.0
@@ -254,23 +250,49 @@ def test_textureless_rule():
 
 
 def test_discontinuity_rule():
-    K = np.array([[50.0, 0, 9.5], [0, 50.0, 4.5], [0, 0, 1]])
+    """The evaluator's band is generator.truth.masks.discontinuity_mask (radius 1 here: 3×3)."""
     depth = np.full((10, 20), 2.0)
     depth[:, 10:] = 3.0  # a step between columns 9 and 10
-    normals = np.zeros((10, 20, 3))
-    normals[..., 2] = -1.0
-    band = depth_discontinuities(depth, normals, K, gap=0.01, width=3)
+    band = discontinuity_mask(depth, 0.01, 1)
     assert np.array_equal(np.flatnonzero(band.any(axis=0)), [8, 9, 10, 11]) and band[:, 8:12].all()
-    # a slanted plane is continuous however steep
+    # a slanted plane is continuous however steep (1/Z is affine in the pixels on a plane)
+    K = np.array([[50.0, 0, 9.5], [0, 50.0, 4.5], [0, 0, 1]])
     v, u = np.mgrid[0:10, 0:20].astype(float)
     rays = np.stack([u, v, np.ones_like(u)], -1) @ np.linalg.inv(K).T
     n = np.array([0.0, 0.96, -0.28])  # 74° from the view axis
     plane_depth = 1.0 / (rays @ n) * (n @ [0, 0.5, 2.0]) * 1.0
-    assert not depth_discontinuities(plane_depth, np.broadcast_to(n, (10, 20, 3)), K, 0.01, 3).any()
-    # a surface next to none is a discontinuity
+    assert not discontinuity_mask(plane_depth, 0.01, 1).any()
+    # a surface next to none is a discontinuity; within the pixels with truth, its surface side
     hole = np.full((10, 20), 2.0)
     hole[:, :5] = np.inf
-    assert np.flatnonzero(depth_discontinuities(hole, normals, K, 0.01, 1).any(axis=0)).tolist() == [5]
+    edge = discontinuity_mask(hole, 0.01, 0) & np.isfinite(hole)
+    assert np.flatnonzero(edge.any(axis=0)).tolist() == [5]
+
+
+def test_masks_are_the_datasets(sphere, gt_depth):
+    """With the default parameters the evaluator scores with the dataset's own truth
+    discontinuity.png; other parameters compute the same rule (generator.truth.masks) anew. The
+    sphere scene has no projector, so no uniformity.png: that mask comes from its image."""
+    root, ds = sphere
+    depth, tmp = gt_depth
+    np.save(tmp / "gt.npy", depth)
+    possible = np.isfinite(depth)
+    rv = evaluate(root, Reconstruction("depth", tmp / "gt.npy")).report["figures"]["reference_view"]
+    shipped = ds.truth("cam0", "discontinuity") > 0
+    assert np.array_equal(shipped, discontinuity_mask(depth))  # the layer is the rule on the truth depth
+    assert rv["rules"]["discontinuity"].startswith("truth discontinuity.png:")
+    assert rv["masks"]["discontinuity"]["m"] == (shipped & possible).sum() > 0
+    assert rv["masks"]["continuous"]["m"] == (~shipped & possible).sum() > 0
+    wide = evaluate(root, Reconstruction("depth", tmp / "gt.npy"),
+                    settings=Settings(discontinuity_width=4)).report["figures"]["reference_view"]
+    band = discontinuity_mask(depth, 0.01, 4) & possible
+    assert wide["rules"]["discontinuity"].startswith("truth depth:") and "9×9 px" in wide["rules"]["discontinuity"]
+    assert wide["masks"]["discontinuity"]["m"] == band.sum() > rv["masks"]["discontinuity"]["m"]
+    assert "uniformity" not in ds.manifest.layers("cam0")
+    uniform = textureless(grey8(ds.image("cam0", "png")), 3, 4.0) & possible
+    assert rv["rules"]["uniform"].startswith("image cam0:")
+    assert rv["masks"]["uniform"]["m"] == uniform.sum()
+    assert rv["masks"]["textured"]["m"] == possible.sum() - uniform.sum()
 
 
 # --------------------------------------------------------------------------------------------

@@ -11,7 +11,8 @@ import trimesh
 
 from generator import io
 from generator.errors import UserError
-from generator.evaluate.inputs import MapRequest, read_map, read_pfm, read_surface, write_colored_ply, write_pfm
+from generator.evaluate.inputs import MapRequest, read_map, read_surface
+from generator.io import read_pfm, write_pfm
 
 
 def _independent_pfm(path, rows_top_to_bottom, little_endian: bool, header_sep: bytes = b"\n") -> None:
@@ -168,11 +169,13 @@ def test_read_surfaces(tmp_path):
 def test_colored_ply_reads_back(tmp_path):
     pts = np.random.default_rng(3).normal(size=(10, 3))
     colours = np.arange(30, dtype=np.uint8).reshape(10, 3)
-    write_colored_ply(tmp_path / "e.ply", pts, colours, np.linspace(-1, 1, 10))
+    io.write_ply(tmp_path / "e.ply", {"x y z": pts, "red green blue": colours,
+                                      "distance": np.linspace(-1, 1, 10).astype(np.float32)})
     cloud = trimesh.load(tmp_path / "e.ply")
     assert np.allclose(cloud.vertices, pts)
     assert np.array_equal(np.asarray(cloud.colors)[:, :3], colours)
     box = trimesh.creation.box()
-    write_colored_ply(tmp_path / "m.ply", box.vertices, np.zeros((8, 3), np.uint8), np.zeros(8), faces=box.faces)
+    io.write_ply(tmp_path / "m.ply", {"x y z": box.vertices, "red green blue": np.zeros((8, 3), np.uint8),
+                                      "distance": np.zeros(8, np.float32)}, faces=box.faces)
     mesh = trimesh.load(tmp_path / "m.ply", process=False)
     assert np.array_equal(mesh.faces, box.faces)

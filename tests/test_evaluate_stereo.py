@@ -20,13 +20,17 @@ import numpy as np
 import pytest
 import yaml
 
+from generator.cameras.rectify import depth_from_disparity, disparity_from_depth
 from generator.dataset import reader as dataset
-from generator.scene.config import Pose
 from generator.errors import UserError
-from generator.evaluate.core import Reconstruction, Settings, evaluate, rectified_pair
-from generator.evaluate.inputs import write_pfm
+from generator.evaluate.core import evaluate
+from generator.evaluate.disparity import rectified_pair
 from generator.evaluate.report import format_table
-from generator.pipeline.run import render_dataset
+from generator.evaluate.settings import Reconstruction, Settings
+from generator.io import write_pfm
+from generator.pipeline import render_dataset
+from generator.scene.config import Pose
+from generator.truth.masks import grey8, textureless
 
 W, H, F, BASELINE = 160, 120, 200.0, 0.12
 NUM_DISPARITIES, BLOCK = 32, 5
@@ -75,7 +79,7 @@ def _sgbm(ds) -> np.ndarray:
     """Left disparity (px, float, NaN = none) of OpenCV's StereoSGBM on the 8-bit grey images."""
     import cv2
 
-    shots = {s["camera"]: s["id"] for s in ds.shots}
+    shots = {s.camera: s.id for s in ds.shots}
     left, right = (ds.image(shots[c], "exr").mean(axis=-1) for c in ("left", "right"))
     scale = 255.0 / np.percentile(left, 99.5)  # one exposure for both images
     l8, r8 = (np.clip(np.round(x * scale), 0, 255).astype(np.uint8) for x in (left, right))
@@ -95,14 +99,15 @@ def matched(pair):
     d = _sgbm(ds)
     write_pfm(base / "disp0.pfm", np.where(np.isfinite(d), d, np.inf))  # Middlebury: inf = unknown
     p = rectified_pair(ds.cameras["left"], ds.cameras["right"])
-    np.save(base / "sgbm_depth.npy", p.disparity_to_depth(d))  # Z = f B / (d + doffs)
+    np.save(base / "sgbm_depth.npy", depth_from_disparity(d, p.cam0.K, p.baseline, p.doffs))  # Z = f B / (d + doffs)
     return base / "disp0.pfm", base / "sgbm_depth.npy"
 
 
 def test_sgbm_on_a_rendered_pair(pair, matched, capsys):
     root, ds, base = pair
     pair_ = rectified_pair(ds.cameras["left"], ds.cameras["right"])
-    assert pair_.baseline_m == pytest.approx(BASELINE, rel=1e-9) and pair_.doffs_px == 0.0
+    assert pair_.baseline == pytest.approx(BASELINE, rel=1e-9) and pair_.doffs == 0.0
+    assert (pair_.axis, pair_.cam0.id, pair_.cam1.id) == ("horizontal", "left", "right")
     result = evaluate(root, Reconstruction("disparity", matched[0], right="right"), camera="left")
     f = result.report["figures"]
     by_depth = evaluate(root, Reconstruction("depth", base / "sgbm_depth.npy"), camera="left").report["figures"]
@@ -133,16 +138,18 @@ def test_sgbm_on_a_rendered_pair(pair, matched, capsys):
     assert wide["completeness"] > rv["all"]["completeness"]
 
 
-@pytest.mark.parametrize("reference, other, axis, sign", [
-    ("left", "right", "x", 1),   # Middlebury disp0: x_right = x_left − d
-    ("right", "left", "x", -1),  # Middlebury disp1: x_left = x_right + d
-    ("left", "top", "y", -1),    # the benchmark's vertical pairs: v_top = v_left + d
+@pytest.mark.parametrize("reference, other, axis, role", [
+    ("left", "right", "horizontal", "cam0"),  # Middlebury disp0: x_right = x_left − d
+    ("right", "left", "horizontal", "cam1"),  # Middlebury disp1: x_left = x_right + d
+    ("left", "top", "vertical", "cam1"),      # the benchmark's vertical pairs: y_top = y_left + d
 ])
-def test_truth_disparity_of_any_rectified_pair_scores_perfectly(pair, reference, other, axis, sign):
+def test_truth_disparity_of_any_rectified_pair_scores_perfectly(pair, reference, other, axis, role):
     root, ds, base = pair
     p = rectified_pair(ds.cameras[reference], ds.cameras[other])
-    assert (p.axis, p.sign, p.baseline_m) == (axis, sign, pytest.approx(BASELINE, rel=1e-9))
-    gt = p.depth_to_disparity(ds.truth(reference, "depth").astype(np.float64))
+    cam0 = reference if role == "cam0" else other
+    assert (p.axis, p.cam0.id, p.baseline) == (axis, cam0, pytest.approx(BASELINE, rel=1e-9))
+    # float64 (not the float32 of a stored disparity.exr), so that its depth is the truth's exactly
+    gt = disparity_from_depth(ds.truth(reference, "depth"), p.cam0.K, p.baseline, p.doffs, p.axis, dtype=np.float64)
     np.save(base / "gt_disp.npy", gt)
     f = evaluate(root, Reconstruction("disparity", base / "gt_disp.npy", right=other), camera=reference).report
     mb = f["figures"]["middlebury"]["masks"]
@@ -151,6 +158,25 @@ def test_truth_disparity_of_any_rectified_pair_scores_perfectly(pair, reference,
     share = mb["nonocc"]["n"] / mb["all"]["n"]
     assert 0.6 < share < 0.98  # the strip the other camera does not see, and occlusions
     assert f["figures"]["reference_view"]["masks"]["all"]["accuracy"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_uniformity_is_the_datasets(pair, matched):
+    """The scored image is the one the dataset's truth uniformity.png was made from: that layer
+    is the mask (and is the rule of generator.truth.masks on that image); another window
+    computes the rule anew."""
+    root, ds, base = pair
+    (shot,) = ds.manifest.shots_of("left")
+    grey = grey8(ds.image(shot.id, "png"))
+    layer = ds.truth("left", "uniformity") > 0
+    assert np.array_equal(layer, textureless(grey, 3, 4.0))
+    possible = np.isfinite(ds.truth("left", "depth"))
+    rv = evaluate(root, Reconstruction("depth", matched[1]), camera="left").report["figures"]["reference_view"]
+    assert rv["rules"]["uniform"].startswith(f"truth uniformity.png (image {shot.id}):")
+    assert rv["masks"]["uniform"]["m"] == (layer & possible).sum() > 0
+    wide = evaluate(root, Reconstruction("depth", matched[1]), camera="left",
+                    settings=Settings(uniform_window=7)).report["figures"]["reference_view"]
+    assert wide["rules"]["uniform"].startswith(f"image {shot.id}: mean squared horizontal gradient over 7×7 px")
+    assert wide["masks"]["uniform"]["m"] == (textureless(grey, 7, 4.0) & possible).sum()
 
 
 def test_pairs_that_are_not_rectified(pair):

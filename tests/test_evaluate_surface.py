@@ -10,19 +10,12 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from generator.scene import shapes
+from generator.evaluate.intersections import self_intersecting_faces
 from generator.evaluate.metrics import half_norm
+from generator.evaluate.neighbourhoods import border_points, boundary_points, roughness
 from generator.evaluate.register import Similarity, register_similarity, umeyama
-from generator.evaluate.surface import (
-    ExactSurface,
-    TriangleMeshDistance,
-    border_points,
-    boundary_points,
-    closest_point_on_triangles,
-    nearest_distance,
-    roughness,
-    self_intersecting_faces,
-)
+from generator.evaluate.surface import ExactSurface, TriangleMeshDistance, closest_point_on_triangles, nearest_distance
+from generator.scene import shapes
 from generator.scene.geometry import MeshGeometry, RectangleGeometry, SphereGeometry
 
 TOL = 1e-14

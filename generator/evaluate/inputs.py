@@ -1,4 +1,4 @@
-"""Readers and writers of the evaluator: maps (PFM, EXR, PNG, NPY) and surfaces (PLY, OBJ, STL, XYZ).
+"""Readers of the evaluator (writers: generator.io): maps (PFM, EXR, PNG, NPY) and surfaces (PLY, OBJ, STL, XYZ).
 
 Every reader raises :class:`~generator.errors.UserError` naming the file and what was expected;
 none imports the renderer. Formats are tables (``MAP_READERS``, ``SURFACE_READERS``): adding one
@@ -21,61 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from generator.errors import UserError
-
-# --------------------------------------------------------------------------------------------
-# PFM
-
-_PFM_HEADER = re.compile(rb"^(PF|Pf)\s+(\d+)\s+(\d+)\s+([-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)(\s)")
-
-
-def read_pfm(path: str | Path) -> np.ndarray:
-    """Read a PFM file.
-
-    Returns
-    -------
-    (H, W) float32 for ``Pf``, (H, W, 3) float32 for ``PF``; row 0 is the top of the image.
-    """
-    path = Path(path)
-    data = _read_bytes(path)
-    m = _PFM_HEADER.match(data)
-    if not m:
-        raise UserError("not a PFM file: expected a header 'Pf' or 'PF', 'WIDTH HEIGHT', 'SCALE'", file=str(path))
-    channels = 3 if m.group(1) == b"PF" else 1
-    width, height = int(m.group(2)), int(m.group(3))
-    scale = float(m.group(4))
-    if scale == 0.0 or width < 1 or height < 1:
-        raise UserError(f"invalid PFM header: size {width}×{height}, scale {scale} (scale must be non-zero)",
-                        file=str(path))
-    offset = m.end()
-    if m.group(5) == b"\r" and data[offset : offset + 1] == b"\n":  # a header written with CRLF line ends
-        offset += 1
-    need = width * height * channels * 4
-    raster = data[offset:]
-    if len(raster) != need:
-        raise UserError(f"PFM raster has {len(raster)} bytes, expected {need} ({width}×{height}×{channels} "
-                        "float32)", file=str(path))
-    dtype = "<f4" if scale < 0 else ">f4"
-    array = np.frombuffer(raster, dtype=dtype).astype(np.float32).reshape(height, width, channels)
-    array = np.ascontiguousarray(array[::-1])  # stored bottom-to-top
-    return array[..., 0] if channels == 1 else array
-
-
-def write_pfm(path: str | Path, array: np.ndarray, little_endian: bool = True) -> None:
-    """Write (H, W) or (H, W, 3) values as PFM (rows bottom-to-top, scale ±1)."""
-    from generator.io import atomic_write_bytes
-
-    a = np.asarray(array, dtype=np.float32)
-    if a.ndim == 2:
-        magic, a3 = "Pf", a[..., None]
-    elif a.ndim == 3 and a.shape[2] == 3:
-        magic, a3 = "PF", a
-    else:
-        raise ValueError(f"PFM holds (H, W) or (H, W, 3) arrays, got shape {a.shape}")
-    h, w = a.shape[:2]
-    header = f"{magic}\n{w} {h}\n{-1.0 if little_endian else 1.0}\n".encode("ascii")
-    body = np.ascontiguousarray(a3[::-1]).astype("<f4" if little_endian else ">f4").tobytes()
-    atomic_write_bytes(path, header + body)
-
+from generator.io import read_bytes, read_pfm
 
 # --------------------------------------------------------------------------------------------
 # Maps: one reader per suffix, each returning float64 arrays with NaN where no value is given
@@ -101,17 +47,6 @@ class MapRequest:
     scale: float | None = None
     channel: str | None = None
     invalid: float | None = None
-
-
-def _read_bytes(path: Path) -> bytes:
-    try:
-        return path.read_bytes()
-    except FileNotFoundError:
-        raise UserError("file not found", file=str(path)) from None
-    except IsADirectoryError:
-        raise UserError("expected a file, got a folder", file=str(path)) from None
-    except OSError as exc:
-        raise UserError(f"cannot read the file: {exc.strerror or exc}", file=str(path)) from None
 
 
 def _exists(path: Path) -> None:
@@ -297,7 +232,7 @@ def _read_trimesh(path: Path) -> SurfaceData:
 
 
 def _read_xyz(path: Path) -> SurfaceData:
-    text = _read_bytes(path).decode("utf-8", errors="replace")
+    text = read_bytes(path).decode("utf-8", errors="replace")
     rows = []
     for i, line in enumerate(text.splitlines()):
         line = line.split("#", 1)[0].strip()
@@ -348,36 +283,4 @@ def read_surface(path: str | Path, need_faces: bool = False) -> SurfaceData:
     return SurfaceData(data.points[finite], None)
 
 
-def write_colored_ply(path: str | Path, points: np.ndarray, colors: np.ndarray, scalar: np.ndarray,
-                      faces: np.ndarray | None = None, scalar_name: str = "distance") -> None:
-    """Binary little-endian PLY: double x y z, uchar red green blue, float <scalar_name>; optional faces.
-
-    points : (N, 3) float64; colors : (N, 3) uint8 RGB; scalar : (N,) float (NaN allowed).
-    CloudCompare and MeshLab read the extra property as a scalar field.
-    """
-    from generator.io import atomic_write_bytes
-
-    n = len(points)
-    header = ["ply", "format binary_little_endian 1.0", "comment plasterbench evaluate", f"element vertex {n}",
-              "property double x", "property double y", "property double z",
-              "property uchar red", "property uchar green", "property uchar blue",
-              f"property float {scalar_name}"]
-    if faces is not None:
-        header += [f"element face {len(faces)}", "property list uchar int vertex_indices"]
-    header.append("end_header")
-    vertex = np.zeros(n, dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("r", "u1"), ("g", "u1"), ("b", "u1"),
-                                ("s", "<f4")])
-    vertex["x"], vertex["y"], vertex["z"] = points[:, 0], points[:, 1], points[:, 2]
-    vertex["r"], vertex["g"], vertex["b"] = colors[:, 0], colors[:, 1], colors[:, 2]
-    vertex["s"] = scalar
-    body = vertex.tobytes()
-    if faces is not None:
-        f = np.zeros(len(faces), dtype=[("n", "u1"), ("i", "<i4", 3)])
-        f["n"] = 3
-        f["i"] = faces
-        body += f.tobytes()
-    atomic_write_bytes(path, ("\n".join(header) + "\n").encode("ascii") + body)
-
-
-__all__ = ["read_pfm", "write_pfm", "MapRequest", "MAP_READERS", "read_map", "SurfaceData", "SURFACE_READERS",
-           "read_surface", "write_colored_ply"]
+__all__ = ["MapRequest", "MAP_READERS", "read_map", "SurfaceData", "SURFACE_READERS", "read_surface"]

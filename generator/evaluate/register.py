@@ -95,48 +95,31 @@ def _delta(x: np.ndarray, centre: np.ndarray, length: float) -> Similarity:
     return Similarity(s, R, centre + x[3:6] * length - s * R @ centre)
 
 
-def register_similarity(points: np.ndarray, distance: DistanceFn, max_points: int = 2000, seed: int = 0,
-                        icp_iterations: int = 30, rounds: int = 4) -> tuple[Similarity, dict]:
-    """The similarity that minimises E_1/2 of the signed distances of ``points`` to a surface.
-
-    points : (N, 3) float64, metres (border already removed); distance : points → (signed
-    distance (N,), closest surface point (N, 3)). At most ``max_points`` points (a seeded
-    random subset) drive the search: 7 parameters against thousands of points, as in the study.
-
-    Returns the similarity and {"points_used", "objective_before", "objective_after" (metres,
-    on the points used), "icp_iterations", "powell_evaluations"}.
-    """
-    from scipy.optimize import minimize
-
-    P = np.asarray(points, dtype=np.float64)
-    if len(P) > max_points:
-        P = P[np.sort(np.random.default_rng(seed).choice(len(P), size=max_points, replace=False))]
-
-    def objective(T: Similarity) -> float:
-        return half_norm(distance(T.apply(P))[0])
-
-    best = Similarity.identity()
-    f_start = f_best = objective(best)
-    info = {"points_used": int(len(P)), "objective_before": f_start, "icp_iterations": 0, "powell_evaluations": 0}
-    if len(P) < 3 or not math.isfinite(f_start) or f_start == 0.0:
-        info["objective_after"] = f_start
-        return best, info
-    # 1. Umeyama's similarity to the closest surface points, with Tukey's biweight: gross
-    # outliers (beyond c, fixed from the starting residuals) get no weight, the rest nearly all
+def _robust_start(P: np.ndarray, distance: DistanceFn) -> tuple[Similarity, float, float]:
+    """Umeyama's similarity to the closest surface points, with Tukey's biweight: gross outliers
+    (beyond c, fixed from the starting residuals) get no weight, the rest nearly all.
+    Returns (the better of it and the identity, its Tukey loss, c)."""
     d, q = distance(P)
     c = _tukey_scale(d)
-    current, f_current = best, _tukey_loss(d, c)
+    current, f_current = Similarity.identity(), _tukey_loss(d, c)
     candidate = umeyama(P, q, _tukey_weights(d, c) + 1e-300)
     f_candidate = _tukey_loss(distance(candidate.apply(P))[0], c)
     if f_candidate < f_current:
         current, f_current = candidate, f_candidate
-    # 2. weighted Gauss-Newton point-to-surface steps (a robust point-to-plane ICP): least
-    # squares with positive weights converges where the 1/2-norm's own reweighting stalls (it
-    # pins some residuals at zero and stops), and no inlier is left out, as trimming would.
-    # Each round fixes c from the residuals it starts with; a later round, with the inliers
-    # closer, has a smaller c and drops outliers that the first one still weighed.
+    return current, f_current, c
+
+
+def _robust_icp(P: np.ndarray, distance: DistanceFn, current: Similarity, f_current: float, c: float,
+                icp_iterations: int, rounds: int, info: dict) -> Similarity:
+    """Weighted Gauss-Newton point-to-surface steps (a robust point-to-plane ICP) from ``current``.
+
+    Least squares with positive weights converges where the 1/2-norm's own reweighting stalls
+    (it pins some residuals at zero and stops), and no inlier is left out, as trimming would.
+    Each round fixes c from the residuals it starts with; a later round, with the inliers
+    closer, has a smaller c and drops outliers that the first one still weighed.
+    """
     for _ in range(rounds):
-        for it in range(icp_iterations):
+        for _it in range(icp_iterations):
             moved = current.apply(P)
             d, q = distance(moved)
             step = _gauss_newton_step(moved, d, q, _tukey_weights(d, c))
@@ -157,10 +140,14 @@ def register_similarity(points: np.ndarray, distance: DistanceFn, max_points: in
             break
         c = c_next
         f_current = _tukey_loss(distance(current.apply(P))[0], c)
-    f = objective(current)
-    if f < f_best:
-        best, f_best = current, f
-    # 3. Powell on the exact objective, about the centroid of the current fit
+    return current
+
+
+def _powell(P: np.ndarray, distance: DistanceFn, best: Similarity, f_best: float,
+            info: dict) -> tuple[Similarity, float]:
+    """Powell on the exact objective E_1/2, about the centroid of the current fit."""
+    from scipy.optimize import minimize
+
     moved = best.apply(P)
     centre = moved.mean(axis=0)
     length = float(np.sqrt(np.mean(np.sum((moved - centre) ** 2, axis=1)))) or 1.0
@@ -173,6 +160,40 @@ def register_similarity(points: np.ndarray, distance: DistanceFn, max_points: in
     info["powell_evaluations"] = int(result.nfev)
     if result.fun < f_best:
         best, f_best = best.then(_delta(result.x, centre, length)), float(result.fun)
+    return best, f_best
+
+
+def register_similarity(points: np.ndarray, distance: DistanceFn, max_points: int = 2000, seed: int = 0,
+                        icp_iterations: int = 30, rounds: int = 4) -> tuple[Similarity, dict]:
+    """The similarity that minimises E_1/2 of the signed distances of ``points`` to a surface.
+
+    points : (N, 3) float64, metres (border already removed); distance : points → (signed
+    distance (N,), closest surface point (N, 3)). At most ``max_points`` points (a seeded
+    random subset) drive the search: 7 parameters against thousands of points, as in the study.
+    Three stages: a robust Umeyama start, a robust ICP, Powell on E_1/2 itself.
+
+    Returns the similarity and {"points_used", "objective_before", "objective_after" (metres,
+    on the points used), "icp_iterations", "powell_evaluations"}.
+    """
+    P = np.asarray(points, dtype=np.float64)
+    if len(P) > max_points:
+        P = P[np.sort(np.random.default_rng(seed).choice(len(P), size=max_points, replace=False))]
+
+    def objective(T: Similarity) -> float:
+        return half_norm(distance(T.apply(P))[0])
+
+    best = Similarity.identity()
+    f_start = f_best = objective(best)
+    info = {"points_used": int(len(P)), "objective_before": f_start, "icp_iterations": 0, "powell_evaluations": 0}
+    if len(P) < 3 or not math.isfinite(f_start) or f_start == 0.0:
+        info["objective_after"] = f_start
+        return best, info
+    current, f_current, c = _robust_start(P, distance)
+    current = _robust_icp(P, distance, current, f_current, c, icp_iterations, rounds, info)
+    f = objective(current)
+    if f < f_best:
+        best, f_best = current, f
+    best, f_best = _powell(P, distance, best, f_best, info)
     info["objective_after"] = f_best
     return best, info
 

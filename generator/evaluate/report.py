@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from generator.numbers import format_number
+
 # coolwarm's end points (Moreland 2009), RGB
 _NEGATIVE = np.array([59, 76, 192], dtype=np.float64)
 _POSITIVE = np.array([180, 4, 38], dtype=np.float64)
@@ -45,15 +47,6 @@ def sequential_colors(values: np.ndarray, limit: float) -> np.ndarray:
 
 def error_colors(values: np.ndarray, limit: float, signed: bool = True) -> np.ndarray:
     return diverging_colors(values, limit) if signed else sequential_colors(values, limit)
-
-
-def _fmt_value(v: float) -> str:
-    if v == 0:
-        return "0"
-    a = abs(v)
-    if a >= 100 or a < 0.01:
-        return f"{v:.3g}"
-    return f"{v:.2f}".rstrip("0").rstrip(".")
 
 
 def _text(img, text, org, scale=0.45, color=(20, 20, 20), thickness=1):
@@ -90,7 +83,7 @@ def difference_picture(values: np.ndarray, possible: np.ndarray, estimated: np.n
     for t in ticks:
         x = int(round(x0 + (t - ramp[0]) / (ramp[-1] - ramp[0]) * (len(ramp) - 1)))
         cv2.line(panel, (x, 28 + bar_h), (x, 28 + bar_h + 4), (20, 20, 20), 1)
-        label = _fmt_value(t * unit_factor)
+        label = format_number(t * unit_factor, 3)
         if t == ticks[-1]:  # the colours saturate beyond the ends of the bar
             label = ("+" if signed else ">= ") + label
         elif t == ticks[0] and signed:
@@ -133,7 +126,7 @@ def histogram_picture(values: np.ndarray, lo: float, hi: float, unit: str, title
     for t in np.linspace(lo, hi, 5):
         x = int(round(left + (t - lo) / (hi - lo) * pw))
         cv2.line(img, (x, top + ph), (x, top + ph + 5), (20, 20, 20), 1)
-        label = _fmt_value(t * unit_factor)
+        label = format_number(t * unit_factor, 3)
         _text(img, label, (max(0, x - 4 * len(label)), top + ph + 20))
     _text(img, f"[{unit}]", (left + pw // 2 - 20, top + ph + 40))
     for frac in (0.0, 0.5, 1.0):
@@ -148,20 +141,9 @@ def histogram_picture(values: np.ndarray, lo: float, hi: float, unit: str, title
 # The terminal table
 
 
-def _num(v, digits: int = 4) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return str(v)
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "-"
-        if math.isinf(v):
-            return "inf"
-        return f"{v:.{digits}g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.3e}"
-    return str(v)
+def _num(value) -> str:
+    """A table cell's number: 4 significant digits, "-" where there is none (None, NaN)."""
+    return format_number(value, 4, missing="-")
 
 
 def _rows(headers: list[str], rows: list[list]) -> list[str]:
@@ -179,86 +161,105 @@ def _mm(v):
     return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v * 1000.0
 
 
+def _reference_view_lines(rv: dict, report: dict) -> list[str]:
+    unit = rv["unit"]
+    gtxt = f"{rv['g'] * 1000:.4g} mm" if unit == "m" else f"{rv['g']:.4g} {unit}"
+    lines = ["", f"Reference view (seed 000): g = {gtxt} ({rv['g_rule']}), delta = {report['parameters']['delta']:g}"]
+    rows = []
+    for name, r in rv["masks"].items():
+        if "claimed" in r:
+            rows.append([name, r["m"], r["n_claimed"], "-", "-", f"claimed {r['claimed'] * 100:.2f} %"])
+            continue
+        rows.append([name, r["m"], r["n"], r["accuracy"], r["completeness"],
+                     f"{r['rms'] * (1000 if unit == 'm' else 1):.4g}" if r["n"] else "-"])
+    lines += _rows(["mask", "m", "n", "a", "c", f"rms [{'mm' if unit == 'm' else unit}]"], rows)
+    for name, why in rv.get("unavailable", {}).items():
+        lines.append(f"  ({name}: {why})")
+    return lines
+
+
+def _middlebury_lines(mb: dict, report: dict) -> list[str]:
+    lines = ["", f"Disparity (Middlebury bad-t, ETH3D avgerr/rms/A_q; px): {mb['note']}"]
+    keys = [k for k in next(iter(mb["masks"].values())) if k.startswith("bad")] + \
+        ["invalid", "avgerr", "rms", "A50", "A90", "A95", "A99"]
+    rows = []
+    for name, r in mb["masks"].items():
+        rows.append([name, r["n"]] + [(r[k] * 100 if (k.startswith("bad") or k == "invalid")
+                                       and r[k] is not None and math.isfinite(r[k]) else r[k]) for k in keys])
+    return lines + _rows(["pixels", "n"] + [k + (" %" if k.startswith("bad") or k == "invalid" else "") for k in keys],
+                         rows)
+
+
+def _normals_lines(nm: dict, report: dict) -> list[str]:
+    lines = ["", "Normal map (angular error, degrees; within-t over all possible pixels)"]
+    rows = []
+    keys = ["mean_deg", "median_deg", "rms_deg"] + [k for k in next(iter(nm["masks"].values()))
+                                                   if k.startswith("within")]
+    for name, r in nm["masks"].items():
+        rows.append([name, r["m"], r["n"]] + [r[k] * 100 if k.startswith("within") and r[k] is not None
+                                              and math.isfinite(r[k]) else r[k] for k in keys])
+    return lines + _rows(["mask", "m", "n"] + [k.replace("_deg", "") + (" %" if k.startswith("within") else "")
+                                               for k in keys], rows)
+
+
+def _surface_lines(s: dict, report: dict) -> list[str]:
+    acc = s["accuracy"]
+    lines = ["", f"3D (seed 002): threshold {s['threshold'] * 1000:.4g} mm, reference: {s['reference']['rule']}"]
+    lines += _rows(["accuracy data->truth", "n", "mean", "std", "median", "nmad", "rms", "outliers %"],
+                   [["signed distance [mm]", acc["n"], _mm(acc["mean"]), _mm(acc["std"]), _mm(acc["median"]),
+                     _mm(acc["nmad"]), _mm(acc["rms"]),
+                     acc["outliers"] * 100 if math.isfinite(acc["outliers"]) else None]])
+    comp = s["completeness"]
+    rough = s["roughness"]
+    recall = comp["value"] * 100 if comp["value"] is not None else float("nan")
+    lines.append(f"completeness truth->data {recall:.2f} %"
+                 f" of {comp['n']} samples; precision {s['precision'] * 100:.2f} %; F-score {_num(s['f_score'])}")
+    lines.append(f"roughness (r = {rough['radius'] * 1000:.4g} mm): mean {_num(_mm(rough['mean']))} mm, "
+                 f"rms {_num(_mm(rough['rms']))} mm over {rough['n']} points")
+    if "self_intersections" in s:
+        si = s["self_intersections"]
+        lines.append(f"self-intersecting faces: {si['faces']} of {si['total']} ({si['share'] * 100:.4g} %)")
+    return lines
+
+
+def _robust_norms_lines(norms: dict, report: dict) -> list[str]:
+    lines = ["", "Robust norms (seed 003): E_n = (mean |e|^n)^(1/n); accuracy 1:N = L / E"]
+    rows = []
+    for name, r in norms.items():
+        if name == "scale_length":
+            continue
+        _norm_rows(rows, name, r)
+    lines += _rows(["errors", "n", "E_1/5", "E_1/2", "E_1", "E_2", "median", "1:N (E_1/2)"], rows)
+    L = norms.get("scale_length")
+    if L:
+        lines.append(f"L = {L['value'] * 1000:.4g} mm ({L['rule']})")
+    reg = norms.get("surface", {}).get("registration")
+    if reg:
+        T = reg["transform"]
+        lines.append(f"registration: border {reg['border_rule']}; {reg['points']} points; scale {T['scale']:.6f}, "
+                     f"rotation {T['rotation_deg']:.4f} deg, translation "
+                     f"{np.round(np.array(T['translation_m']) * 1000, 4).tolist()} mm")
+    return lines
+
+
+# family of figures (a key of report["figures"]) → its lines, in the table's order
+TABLES = {
+    "reference_view": _reference_view_lines,
+    "middlebury": _middlebury_lines,
+    "normals": _normals_lines,
+    "surface": _surface_lines,
+    "robust_norms": _robust_norms_lines,
+}
+
+
 def format_table(report: dict) -> str:
     """The evaluation as plain-text tables (lengths in mm, angles in degrees, shares in %)."""
-    lines = []
     inp = report["input"]
-    lines.append(f"evaluate {inp['kind']} {inp['file']} against {report['dataset']}"
-                 + (f", camera {report['camera']}" if report.get("camera") else ""))
-    p = report["parameters"]
-    fam = report["figures"]
-    if "reference_view" in fam:
-        rv = fam["reference_view"]
-        unit = rv["unit"]
-        gtxt = f"{rv['g'] * 1000:.4g} mm" if unit == "m" else f"{rv['g']:.4g} {unit}"
-        lines += ["", f"Reference view (seed 000): g = {gtxt} ({rv['g_rule']}), delta = {p['delta']:g}"]
-        rows = []
-        for name, r in rv["masks"].items():
-            if "claimed" in r:
-                rows.append([name, r["m"], r["n_claimed"], "-", "-", f"claimed {r['claimed'] * 100:.2f} %"])
-                continue
-            rows.append([name, r["m"], r["n"], r["accuracy"], r["completeness"],
-                         f"{r['rms'] * (1000 if unit == 'm' else 1):.4g}" if r["n"] else "-"])
-        lines += _rows(["mask", "m", "n", "a", "c", f"rms [{'mm' if unit == 'm' else unit}]"], rows)
-        for name, why in rv.get("unavailable", {}).items():
-            lines.append(f"  ({name}: {why})")
-    if "middlebury" in fam:
-        mb = fam["middlebury"]
-        lines += ["", f"Disparity (Middlebury bad-t, ETH3D avgerr/rms/A_q; px): {mb['note']}"]
-        keys = [k for k in next(iter(mb["masks"].values())) if k.startswith("bad")] + \
-            ["invalid", "avgerr", "rms", "A50", "A90", "A95", "A99"]
-        rows = []
-        for name, r in mb["masks"].items():
-            rows.append([name, r["n"]] + [(r[k] * 100 if (k.startswith("bad") or k == "invalid")
-                                           and r[k] is not None and math.isfinite(r[k]) else r[k]) for k in keys])
-        lines += _rows(["pixels", "n"] + [k + (" %" if k.startswith("bad") or k == "invalid" else "") for k in keys],
-                       rows)
-    if "normals" in fam:
-        nm = fam["normals"]
-        lines += ["", "Normal map (angular error, degrees; within-t over all possible pixels)"]
-        rows = []
-        keys = ["mean_deg", "median_deg", "rms_deg"] + [k for k in next(iter(nm["masks"].values()))
-                                                       if k.startswith("within")]
-        for name, r in nm["masks"].items():
-            rows.append([name, r["m"], r["n"]] + [r[k] * 100 if k.startswith("within") and r[k] is not None
-                                                  and math.isfinite(r[k]) else r[k] for k in keys])
-        lines += _rows(["mask", "m", "n"] + [k.replace("_deg", "") + (" %" if k.startswith("within") else "")
-                                             for k in keys], rows)
-    if "surface" in fam:
-        s = fam["surface"]
-        acc = s["accuracy"]
-        lines += ["", f"3D (seed 002): threshold {s['threshold'] * 1000:.4g} mm, reference: {s['reference']['rule']}"]
-        lines += _rows(["accuracy data->truth", "n", "mean", "std", "median", "nmad", "rms", "outliers %"],
-                       [["signed distance [mm]", acc["n"], _mm(acc["mean"]), _mm(acc["std"]), _mm(acc["median"]),
-                         _mm(acc["nmad"]), _mm(acc["rms"]),
-                         acc["outliers"] * 100 if math.isfinite(acc["outliers"]) else None]])
-        comp = s["completeness"]
-        rough = s["roughness"]
-        recall = comp["value"] * 100 if comp["value"] is not None else float("nan")
-        lines.append(f"completeness truth->data {recall:.2f} %"
-                     f" of {comp['n']} samples; precision {s['precision'] * 100:.2f} %; F-score {_num(s['f_score'])}")
-        lines.append(f"roughness (r = {rough['radius'] * 1000:.4g} mm): mean {_num(_mm(rough['mean']))} mm, "
-                     f"rms {_num(_mm(rough['rms']))} mm over {rough['n']} points")
-        if "self_intersections" in s:
-            si = s["self_intersections"]
-            lines.append(f"self-intersecting faces: {si['faces']} of {si['total']} ({si['share'] * 100:.4g} %)")
-    if "robust_norms" in fam:
-        lines += ["", "Robust norms (seed 003): E_n = (mean |e|^n)^(1/n); accuracy 1:N = L / E"]
-        rows = []
-        for name, r in fam["robust_norms"].items():
-            if name == "scale_length":
-                continue
-            _norm_rows(rows, name, r)
-        lines += _rows(["errors", "n", "E_1/5", "E_1/2", "E_1", "E_2", "median", "1:N (E_1/2)"], rows)
-        L = fam["robust_norms"].get("scale_length")
-        if L:
-            lines.append(f"L = {L['value'] * 1000:.4g} mm ({L['rule']})")
-        reg = fam["robust_norms"].get("surface", {}).get("registration")
-        if reg:
-            T = reg["transform"]
-            lines.append(f"registration: border {reg['border_rule']}; {reg['points']} points; scale {T['scale']:.6f}, "
-                         f"rotation {T['rotation_deg']:.4f} deg, translation "
-                         f"{np.round(np.array(T['translation_m']) * 1000, 4).tolist()} mm")
+    lines = [f"evaluate {inp['kind']} {inp['file']} against {report['dataset']}"
+             + (f", camera {report['camera']}" if report.get("camera") else "")]
+    for family, table in TABLES.items():
+        if family in report["figures"]:
+            lines += table(report["figures"][family], report)
     if report.get("files"):
         lines += ["", "written: " + ", ".join(report["files"])]
     return "\n".join(lines) + "\n"
