@@ -1,4 +1,4 @@
-"""Exports (generator.export.formats): every format read back by an independent reader written here
+"""Exports (generator.export): every format read back by an independent reader written here
 (numpy, OpenCV, trimesh — never the writer's code), and its geometry checked against the truth."""
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def _cli(argv: list[str]) -> int:
 
 @pytest.fixture(scope="module")
 def ds(tmp_path_factory, mitsuba):
-    from generator.pipeline.run import render_dataset
+    from generator.pipeline import render_dataset
 
     tmp = tmp_path_factory.mktemp("export")
     path = tmp / "scene.yaml"
@@ -163,7 +163,7 @@ def _colmap_project(model, params, X_cam):
 
 
 def _shot_camera(ds, name):
-    return ds.shot(name[: -len(".png")])["camera"]
+    return ds.shot(name[: -len(".png")]).camera
 
 
 def test_colmap_reprojects_truth_onto_its_pixels(ds):
@@ -200,7 +200,7 @@ def test_colmap_reprojects_truth_onto_its_pixels(ds):
 
 
 def test_colmap_opencv_model_with_distortion(ds, tmp_path):
-    from generator.export.formats import ExportOptions, export
+    from generator.export import ExportOptions, export
 
     copy = tmp_path / "dist"
     shutil.copytree(ds.root, copy, ignore=shutil.ignore_patterns("exports"))
@@ -224,7 +224,7 @@ def test_colmap_opencv_model_with_distortion(ds, tmp_path):
 
 
 def test_shot_filter_and_bad_input(ds, tmp_path):
-    from generator.export.formats import ExportOptions, export
+    from generator.export import ExportOptions, export
 
     out = export(ds, "colmap", ExportOptions(shot_filter="lit"), out=tmp_path / "lit")
     _, images, points = _read_colmap(out / "sparse" / "0")
@@ -345,21 +345,21 @@ def _turn(a, axis):
 
 
 def test_middlebury_pairs(ds):
-    pairs = ds.manifest["pairs"]
+    pairs = ds.manifest.pairs
     assert set(pairs) == {"narrow_lc", "narrow_ct"}
     for name, entry in pairs.items():
         folder = _ex(ds, "middlebury") / name
         calib = _read_calib(folder / "calib.txt")
-        axis = entry["axis"]
+        axis = entry.axis
         im0 = cv2.imread(str(folder / "im0.png"), cv2.IMREAD_UNCHANGED)
         assert im0.dtype == np.uint8 and im0.shape[:2] == (calib["height"], calib["width"])
-        shot0 = next(s for s in ds.shots if s["camera"] == entry["cam0"])
-        assert np.array_equal(im0[..., ::-1], _turn(_png8(ds, shot0["id"]), axis))
+        shot0 = next(s for s in ds.shots if s.camera == entry.cam0)
+        assert np.array_equal(im0[..., ::-1], _turn(_png8(ds, shot0.id), axis))
         assert calib["isint"] == 0 and calib["ndisp"] >= calib["vmax"]
         f, doffs, B = calib["cam0"][0, 0], calib["doffs"], calib["baseline"]
         assert np.isclose(doffs, calib["cam1"][0, 2] - calib["cam0"][0, 2])
-        assert np.isclose(B, 1000 * entry["baseline"])
-        for k, cam_id in enumerate((entry["cam0"], entry["cam1"])):
+        assert np.isclose(B, 1000 * entry.baseline)
+        for k, cam_id in enumerate((entry.cam0, entry.cam1)):
             d = _read_pfm(folder / f"disp{k}.pfm").astype(np.float64)
             depth = _turn(ds.truth(cam_id, "depth"), axis).astype(np.float64)
             has = np.isfinite(depth)
@@ -398,13 +398,13 @@ def test_diligent_set(ds):
     assert dirs.shape == (2, 3) and intens.shape == (2, 3)
     target = np.array(table["target"])
     for k, row in enumerate(table["images"]):
-        light = ds.manifest["lights"][row["light"]]
-        to_light = np.array(light["position"]) - target
+        light = ds.manifest.lights[row["light"]]
+        to_light = np.array(light.position) - target
         d_cv = cam.R @ to_light / np.linalg.norm(to_light)
         assert np.allclose(dirs[k], [d_cv[0], -d_cv[1], -d_cv[2]], atol=1e-12)  # x right, y up, z to viewer
         assert dirs[k][2] > 0  # the lights are on the camera's side
     ratio = intens[1] / intens[0]
-    r = [np.linalg.norm(np.array(ds.manifest["lights"][row["light"]]["position"]) - target) for row in table["images"]]
+    r = [np.linalg.norm(np.array(ds.manifest.lights[row["light"]].position) - target) for row in table["images"]]
     assert np.allclose(ratio, (4.0 / r[1] ** 2) / (5.0 / r[0] ** 2))
     # images: 16-bit, linear in the EXR radiance with one scale for the set
     scales = []
@@ -423,7 +423,7 @@ def test_diligent_set(ds):
     assert n.shape == (cam.height, cam.width, 3) and (n[~hit] == 0).all()
     assert np.allclose(np.linalg.norm(n[hit], axis=-1), 1, atol=1e-5) and (n[hit][:, 2] > 0).all()
     objects = ds.truth("ps_cam", "objects")
-    dome = objects == 1 + ds.manifest["objects"].index("dome")
+    dome = objects == 1 + ds.manifest.objects.index("dome")
     uc, vc = cam.project(np.array([[0.04, 0.03, 0.06]]))[0]
     v, u = np.nonzero(dome)
     right, left = u > uc + 3, u < uc - 3
@@ -469,7 +469,7 @@ def test_ply_clouds_and_meshes(ds):
     for oid in ("dome", "block"):
         mesh = trimesh.load(folder / "meshes" / f"{oid}.ply", process=False)
         assert mesh.is_watertight and mesh.volume > 0  # closed, outward winding
-        k = 1 + ds.manifest["objects"].index(oid)
+        k = 1 + ds.manifest.objects.index(oid)
         pts = []
         for cam_id in ("robot_00", "robot_01", "robot_02"):
             sel = ds.truth(cam_id, "objects") == k
@@ -488,7 +488,7 @@ def test_ply_clouds_and_meshes(ds):
     assert np.allclose(table.vertices[:, 2], 0) and np.isclose(table.area, 1.44)
     scene = trimesh.load(folder / "meshes" / "scene.ply", process=False)
     assert len(scene.faces) == sum(len(trimesh.load(folder / "meshes" / f"{o}.ply", process=False).faces)
-                                   for o in ds.manifest["objects"])
+                                   for o in ds.manifest.objects)
 
 
 # --------------------------------------------------------------------------------------------
@@ -513,13 +513,13 @@ def test_opencv_camera_and_stereo_yaml(ds):
         assert np.abs(uv[:, 0] - px).max() < 0.01
     proj = _fs(folder / "projectors" / "lcd.yml")
     assert int(proj.getNode("image_width").real()) == 256
-    for name, entry in ds.manifest["pairs"].items():
+    for name, entry in ds.manifest.pairs.items():
         fs = _fs(folder / "stereo" / f"{name}.yml")
         m = {k: fs.getNode(k).mat() for k in ("K1", "D1", "K2", "D2", "R", "T", "R1", "R2", "P1", "P2", "Q")}
         o1, o2 = fs.getNode("camera1").string(), fs.getNode("camera2").string()
-        assert fs.getNode("rectified1").string() == entry["cam0"]
+        assert fs.getNode("rectified1").string() == entry.cam0
         first, second = ds.cameras[o1], ds.cameras[o2]
-        rect0, rect1 = ds.cameras[entry["cam0"]], ds.cameras[entry["cam1"]]
+        rect0, rect1 = ds.cameras[entry.cam0], ds.cameras[entry.cam1]
         X, px = _truth_pixels(ds, rect0.id, n=300)
         X1 = X @ first.R.T + first.t  # camera-1 frame
         assert np.allclose(X1 @ m["R"].T + m["T"][:, 0], X @ second.R.T + second.t, atol=1e-12)

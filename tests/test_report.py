@@ -22,7 +22,7 @@ import pytest
 import yaml
 
 from generator.dataset import reader as dataset
-from generator.pipeline.run import render_dataset
+from generator.pipeline import render_dataset
 from generator.report.page import write_report
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
@@ -274,8 +274,8 @@ def test_page_lists_every_shot_and_camera(tiny):
     assert index == ds.root / "report" / "index.html"
     page = index.read_text(encoding="utf-8")
     for s in ds.shots:
-        assert f'id="shot-{s["id"]}"' in page and f"thumbs/{s['id']}.png" in page
-    for cid in ds.manifest["cameras"]:
+        assert f'id="shot-{s.id}"' in page and f"thumbs/{s.id}.png" in page
+    for cid in ds.manifest.cameras:
         assert f'id="cam-{cid}"' in page
     for table in ("tables/robot_pairs.csv", "photometric/photometric.json"):
         assert table in page
@@ -293,7 +293,7 @@ def test_report_is_cached_and_rebuilds_what_changed(tiny):
     after = {p: p.stat().st_mtime_ns for p in report.rglob("*.png")}
     assert before == after  # nothing rebuilt
     print(f"report: first {first:.2f} s, cached {again:.3f} s, {len(before)} images")  # noqa: T201
-    thumb = report / "thumbs" / f"{ds.shots[0]['id']}.png"
+    thumb = report / "thumbs" / f"{ds.shots[0].id}.png"
     thumb.unlink()
     write_report(ds.root)
     assert thumb.exists()
@@ -307,11 +307,11 @@ def test_thumbnails_and_truth_maps(tiny):
 
     report = index.parent
     shot = ds.shots[0]
-    thumb = io.read_png(report / "thumbs" / f"{shot['id']}.png")
+    thumb = io.read_png(report / "thumbs" / f"{shot.id}.png")
     assert thumb.dtype.name == "uint8" and thumb.shape == (72, 96, 3)
-    full = ds.image(shot["id"], "png")
+    full = ds.image(shot.id, "png")
     assert abs(float(thumb.mean()) - float(full.mean()) / 257) < 1.0
-    cam = shot["camera"]
+    cam = shot.camera
     depth = io.read_png(report / "truth" / cam / "depth.png")
     mask = ds.truth(cam, "mask") > 0
     assert depth.shape == (72, 96, 3)
@@ -319,7 +319,7 @@ def test_thumbnails_and_truth_maps(tiny):
     normals = io.read_png(report / "truth" / cam / "normal_camera.png")
     n = ds.truth(cam, "normal_camera")
     assert abs(int(normals[36, 48, 2]) - round((n[36, 48, 2] + 1) / 2 * 255)) <= 1
-    rect = ds.manifest["pairs"]["narrow_lc"]["cam0"]
+    rect = ds.manifest.pairs["narrow_lc"].cam0
     assert (report / "truth" / rect / "disparity.png").exists()
     page = index.read_text(encoding="utf-8")
     assert "scale_plasma.png" in page and "disparity [px]" in page and "depth (camera z) [m]" in page
@@ -350,8 +350,8 @@ def test_report_renders_in_chromium(tiny, chromium, tmp_path):
     assert all(not i["src"].startswith("..") for i in images)  # only images under report/
     text = state["text"]
     for s in ds.shots:
-        assert s["id"] in text
-    for cid in ds.manifest["cameras"]:
+        assert s.id in text
+    for cid in ds.manifest.cameras:
         assert cid in text
     assert shot_png.stat().st_size > 10_000
     w, h = state["screenshot_size"]

@@ -1,0 +1,221 @@
+"""What every export shares: options, the NothingToExport error, which views and shots, the info file.
+
+Nothing here knows a format; each format module (colmap.py, mvsnet.py, ...) builds on these.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from generator import io
+from generator.cameras.camera import PinholeCamera
+from generator.dataset.manifest import ShotEntry
+from generator.dataset.reader import Dataset
+from generator.errors import UserError, did_you_mean
+from generator.truth.visibility import seen_by
+
+EXPORT_INFO = "plasterbench_export.json"
+
+
+class NothingToExport(UserError):
+    """The dataset has nothing this format holds (no stereo pair, no photometric set, no matching
+    shot). ``--format all`` skips the format; asking for it by name is an error."""
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    """What to export and how.
+
+    Attributes
+    ----------
+    shot_filter : str or None
+        Per camera, export the first shot whose id contains this substring (default: the first shot).
+    blocks : tuple of str or None
+        Only cameras (pairs, photometric sets) of these acquisition blocks (default: all).
+    points : int
+        colmap: number of ground-truth points sampled into points3D.txt (0: an empty file).
+    spacing : float
+        ply: voxel size of the fused cloud, metres.
+    jpeg_quality : int
+        mvsnet: JPEG quality of images/%08d.jpg.
+    depth_num : int
+        mvsnet: DEPTH_NUM, the number of depth hypotheses written into the cam files.
+    pair_points : int
+        mvsnet: ground-truth points sampled per view for the pair.txt view-selection score.
+    """
+
+    shot_filter: str | None = None
+    blocks: tuple[str, ...] | None = None
+    points: int = 0
+    spacing: float = 0.002
+    jpeg_quality: int = 95
+    depth_num: int = 192
+    pair_points: int = 3000
+
+    def check(self) -> None:
+        if self.points < 0:
+            raise UserError(f"must be >= 0, got {self.points}", path="--points")
+        if not (self.spacing > 0 and math.isfinite(self.spacing)):
+            raise UserError(f"must be a positive number of metres, got {self.spacing}", path="--spacing")
+        if not 1 <= self.jpeg_quality <= 100:
+            raise UserError(f"must be within 1..100, got {self.jpeg_quality}", path="--jpeg-quality")
+        if self.depth_num < 2:
+            raise UserError(f"must be >= 2, got {self.depth_num}", path="--depth-num")
+        if self.pair_points < 1:
+            raise UserError(f"must be >= 1, got {self.pair_points}", path="pair_points")
+
+
+# --------------------------------------------------------------------------------------------
+# Selection: which cameras and shots
+
+
+@dataclass(frozen=True, eq=False)
+class View:
+    """One exported image: a camera and the shot that gives its picture."""
+
+    camera: PinholeCamera
+    shot: ShotEntry
+
+    @property
+    def id(self) -> str:
+        return self.camera.id
+
+
+def camera_file(ds: Dataset, camera_id: str) -> dict:
+    """The camera's JSON file (cameras/<id>.json) as a dict."""
+    return io.read_json(ds.root / ds.manifest.cameras[camera_id].file)
+
+
+def is_rectified(ds: Dataset, camera_id: str) -> bool:
+    return "rectified" in camera_file(ds, camera_id)
+
+
+def check_blocks(ds: Dataset, opts: ExportOptions) -> None:
+    if opts.blocks is None:
+        return
+    known = {entry.block for entry in ds.manifest.cameras.values()}
+    known |= {rel.split("/", 1)[1].rsplit(".", 1)[0] for rel in ds.manifest.files if rel.startswith("photometric/")}
+    for b in opts.blocks:
+        if b not in known:
+            raise UserError(f"no acquisition block {b!r}{did_you_mean(b, known)}; blocks: {', '.join(sorted(known))}",
+                            path="--block")
+
+
+def in_blocks(ds: Dataset, camera_id: str, opts: ExportOptions) -> bool:
+    return opts.blocks is None or ds.manifest.cameras[camera_id].block in opts.blocks
+
+
+def pick_shot(ds: Dataset, camera_id: str, shot_filter: str | None) -> ShotEntry | None:
+    """The camera's first shot (manifest order) whose id contains ``shot_filter``; None if none."""
+    for s in ds.manifest.shots_of(camera_id):
+        if shot_filter is None or shot_filter in s.id:
+            return s
+    return None
+
+
+def select_views(ds: Dataset, opts: ExportOptions, rectified: bool = False) -> list[View]:
+    """Cameras in manifest order (originals, or with ``rectified`` also the rectified ones), each
+    with its chosen shot; UserError when no camera has a shot matching the filter."""
+    check_blocks(ds, opts)
+    views = []
+    for cid, cam in ds.cameras.items():
+        if not in_blocks(ds, cid, opts) or (not rectified and is_rectified(ds, cid)):
+            continue
+        shot = pick_shot(ds, cid, opts.shot_filter)
+        if shot is not None:
+            views.append(View(cam, shot))
+    if not views:
+        ids = [s.id for s in ds.shots]
+        what = f"no shot id contains {opts.shot_filter!r}" if opts.shot_filter else "no camera has a shot"
+        raise NothingToExport(f"{what} (shots: {', '.join(ids[:8])}{', …' if len(ids) > 8 else ''})",
+                        file=str(ds.root), path="--shot-filter" if opts.shot_filter else None)
+    return views
+
+
+# --------------------------------------------------------------------------------------------
+# Small helpers
+
+
+def image8(ds: Dataset, shot: ShotEntry) -> np.ndarray:
+    """(H, W, 3) uint8 RGB: the delivered 16-bit sRGB PNG reduced to 8 bits, round(v / 257)."""
+    png = ds.image(shot.id, "png")
+    if png.dtype == np.uint8:
+        return png
+    return np.round(png.astype(np.float64) / 257.0).astype(np.uint8)
+
+
+def distortion(ds: Dataset, camera_id: str) -> list[float]:
+    """The camera's distortion coefficients (OpenCV order k1 k2 p1 p2 [k3 [k4 k5 k6]]), [] for none."""
+    coeffs = camera_file(ds, camera_id).get("distortion", {}).get("coefficients", []) or []
+    return [float(c) for c in coeffs]
+
+
+def sample_truth_points(ds: Dataset, views: list[View], per_view: int | None = None, total: int | None = None,
+                        seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ground-truth surface points drawn from the views' ``position`` maps (pixel centres).
+
+    Either ``per_view`` points from every view, or ``total`` points drawn uniformly from all
+    their surface pixels together. Returns (N, 3) world points, (N,) source view index and
+    (N, 2) integer pixel (column, row) in that view.
+    """
+    rng = np.random.default_rng(seed)
+    maps = []
+    counts = []
+    for view in views:
+        P = ds.truth(view.id, "position")
+        hit = np.isfinite(P).all(axis=-1)
+        rows, cols = np.nonzero(hit)
+        maps.append((P, rows, cols))
+        counts.append(len(rows))
+    if total is not None:
+        n_all = int(sum(counts))
+        pick = np.sort(rng.choice(n_all, min(total, n_all), replace=False)) if n_all else np.zeros(0, int)
+        offsets = np.cumsum([0, *counts])
+    X, src, px = [], [], []
+    for i, (P, rows, cols) in enumerate(maps):
+        if total is not None:
+            k = pick[(pick >= offsets[i]) & (pick < offsets[i + 1])] - offsets[i]
+        else:
+            k = rng.choice(len(rows), min(per_view, len(rows)), replace=False) if len(rows) else np.zeros(0, int)
+        X.append(P[rows[k], cols[k]].astype(np.float64))
+        src.append(np.full(len(k), i))
+        px.append(np.stack([cols[k], rows[k]], axis=-1))
+    if not X:
+        return np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 2), int)
+    return np.concatenate(X), np.concatenate(src), np.concatenate(px)
+
+
+def visibility(ds: Dataset, views: list[View], X: np.ndarray, tol: float = 2e-3) -> tuple[np.ndarray, np.ndarray]:
+    """Which views see which points, and where.
+
+    A view sees X when X projects inside its image (within the outer pixel edges), in front of
+    it, and its ground-truth depth sampled there (bilinear within a 5 % jump, else the nearest
+    pixel) equals X's depth within ``tol`` (relative): :func:`generator.truth.visibility.seen_by`
+    with ``test="same_surface"``. The exports keep their tolerance of 2e-3 (the COLMAP
+    ``conventions`` text says 0.2 %) and their own sampler at the right and bottom image edges
+    (``sampling="bilinear_legacy"``), so that their files stay byte-identical.
+
+    Returns (V, N) bool and (V, N, 2) float64 OpenCV pixels.
+    """
+    seen = np.zeros((len(views), len(X)), dtype=bool)
+    uv = np.zeros((len(views), len(X), 2))
+    for i, view in enumerate(views):
+        cam = view.camera
+        uv[i] = cam.project(X) if len(X) else np.zeros((0, 2))
+        seen[i] = seen_by(cam, X, ds.truth(view.id, "depth"), tolerance=tol, sampling="bilinear_legacy", jump=0.05)
+    return seen, uv
+
+
+def summary_header(ds: Dataset, fmt: str, opts: ExportOptions) -> dict:
+    m = ds.manifest
+    return {"format": fmt, "dataset": str(ds.root.resolve()), "scene": m.scene.name,
+            "scene_sha256": m.scene.sha256, "generator": m.generator.version,
+            "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(opts).items()}}
+
+
+def write_info(out: Path, info: dict) -> None:
+    io.write_json(out / EXPORT_INFO, info)

@@ -1,0 +1,80 @@
+"""The one writer per format (generator.io: PLY, PNG) and the one number formatter
+(generator.numbers), each against what its callers wrote before they shared it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from generator import io
+from generator.numbers import format_number
+
+
+def test_ply_bytes_follow_the_properties_given():
+    pts = np.array([[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]])
+    normals = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]], np.float32)
+    colors = np.array([[1, 2, 3], [4, 5, 6]], np.uint8)
+    data = io.encode_ply({"x y z": pts, "nx ny nz": normals, "red green blue": colors}, comment="test")
+    header, body = data.split(b"end_header\n")
+    assert header.decode().splitlines() == [
+        "ply", "format binary_little_endian 1.0", "comment test", "element vertex 2",
+        "property double x", "property double y", "property double z",
+        "property float nx", "property float ny", "property float nz",
+        "property uchar red", "property uchar green", "property uchar blue"]
+    rows = np.frombuffer(body, dtype=[("p", "<f8", 3), ("n", "<f4", 3), ("c", "u1", 3)])
+    assert np.array_equal(rows["p"], pts) and np.array_equal(rows["n"], normals) and np.array_equal(rows["c"], colors)
+
+
+def test_ply_faces_and_a_scalar_read_back(tmp_path):
+    box = trimesh.creation.box()
+    distance = np.linspace(-1, 1, len(box.vertices)).astype(np.float32)
+    io.write_ply(tmp_path / "m.ply", {"x y z": box.vertices, "distance": distance}, box.faces)
+    text = (tmp_path / "m.ply").read_bytes().split(b"end_header\n")[0].decode()
+    assert "property float distance\nelement face 12\nproperty list uchar int vertex_indices" in text
+    mesh = trimesh.load(tmp_path / "m.ply", process=False)
+    assert np.array_equal(mesh.faces, box.faces) and np.allclose(mesh.vertices, box.vertices)
+
+
+def test_ply_refuses_a_mismatch():
+    with pytest.raises(ValueError, match="3 names for an array of shape"):
+        io.encode_ply({"x y z": np.zeros((4, 2))})
+    with pytest.raises(TypeError, match="no PLY type for dtype"):
+        io.encode_ply({"x": np.zeros(4, np.complex64)})
+
+
+def test_png_compression_choices_hold_the_same_pixels(tmp_path):
+    rng = np.random.default_rng(1)
+    image = rng.integers(0, 256, size=(20, 30, 3), dtype=np.uint8)
+    dataset_bytes, report_bytes = io.encode_png(image), io.encode_png(image, compression=None)
+    assert dataset_bytes != report_bytes  # level 1 with default filters vs OpenCV's speed-tuned default
+    for data, name in ((dataset_bytes, "a.png"), (report_bytes, "b.png")):
+        io.atomic_write_bytes(tmp_path / name, data, durable=False)
+        assert np.array_equal(io.read_png(tmp_path / name), image)
+
+
+@pytest.mark.parametrize("value, args, expected", [
+    # exports: the shortest text that reads back to the same float64, zero as 0
+    (0.1, {}, "0.1"), (-0.0, {}, "0"), (1 / 3, {}, repr(1 / 3)), (np.float32(0.5), {}, "0.5"), (1e-20, {}, "1e-20"),
+    # the report page: significant digits, lists, None kept
+    (math.pi, {"digits": 4}, "3.142"), ([1.0, 2.5, None], {"digits": 4}, "[1, 2.5, None]"),
+    (None, {"digits": 4}, "None"),
+    (float("inf"), {"digits": 4}, "inf"), (float("-inf"), {"digits": 4}, "-inf"), (float("nan"), {"digits": 4}, "nan"),
+    (True, {"digits": 4}, "True"), (7, {"digits": 4}, "7"), (np.int64(7), {}, "7"), ("text", {"digits": 4}, "text"),
+    # evaluation tables: "-" where there is no value
+    (None, {"digits": 4, "missing": "-"}, "-"), (float("nan"), {"digits": 4, "missing": "-"}, "-"),
+    (0.00012345, {"digits": 4, "missing": "-"}, "0.0001234"),
+    # the pattern CLI: fixed decimals
+    (0.5, {"digits": 3, "fixed": True}, "0.500"), (2.345, {"digits": 2, "fixed": True}, "2.35"),
+    (float("nan"), {"digits": 3, "fixed": True}, "nan"),
+])
+def test_format_number(value, args, expected):
+    assert format_number(value, **args) == expected
+
+
+def test_exact_numbers_read_back():
+    rng = np.random.default_rng(2)
+    for x in rng.normal(size=100) * 10.0 ** rng.integers(-12, 12, size=100):
+        assert float(format_number(x)) == x
