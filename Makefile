@@ -1,10 +1,11 @@
 # make demo: set up and render the default scene.   make test: set up and run the tests.
+# make contracts: check the architecture's import contracts (pyproject.toml; also part of make test).
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test setup llvm chromium clean
+.PHONY: demo test contracts setup llvm chromium clean
 
 setup: $(STAMP)
 
@@ -38,6 +39,10 @@ chromium:
 
 test: $(STAMP) chromium
 	$(BIN)/python -m pytest -q
+
+# No cache: it would be a folder in the working tree, and the check takes well under a second.
+contracts: $(STAMP)
+	$(BIN)/lint-imports --no-cache
 
 clean:
 	rm -rf $(VENV) renders .pytest_cache

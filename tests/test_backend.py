@@ -62,7 +62,7 @@ def test_scalar_variant_matches_llvm_truth(tmp_path, mitsuba):
         subprocess.run([sys.executable, "-m", "generator", "render", *args, "--variant", variant,
                         "--out", str(tmp_path / variant)], check=True, capture_output=True)
     a, b = dataset.load(tmp_path / "scalar_rgb"), dataset.load(tmp_path / mitsuba[2])
-    assert a.manifest["generator"]["variant"] == "scalar_rgb"
+    assert a.manifest.generator.variant == "scalar_rgb"
     assert np.array_equal(a.truth("cam0", "objects"), b.truth("cam0", "objects"))
     hit = a.truth("cam0", "mask") > 0
     da, db = a.truth("cam0", "depth")[hit], b.truth("cam0", "depth")[hit]

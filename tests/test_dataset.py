@@ -13,7 +13,8 @@ import pytest
 from generator.cli import app as cli
 from generator.dataset import reader as dataset
 from generator import io
-from generator.pipeline.run import Overrides, render_dataset
+from generator.errors import UserError
+from generator.pipeline import Overrides, render_dataset
 
 from .conftest import SCENES
 
@@ -47,6 +48,62 @@ def test_layout_and_manifest(sphere_dataset, mitsuba):
     assert not [p for p in root.rglob("*") if io.TMP_MARK in p.name]
 
 
+def test_typed_manifest_round_trips_byte_for_byte(sphere_dataset):
+    """Manifest.from_json(...).to_json() is the written manifest: the same bytes through io.write_json."""
+    from generator.dataset.manifest import Manifest
+
+    path = sphere_dataset / "manifest.json"
+    data = json.loads(path.read_text())
+    m = Manifest.from_json(data, str(path))
+    assert m.to_json() == data
+    assert json.dumps(m.to_json(), indent=2, sort_keys=True, allow_nan=False) + "\n" == path.read_text()
+    ds = dataset.load(sphere_dataset)
+    assert ds.manifest == m
+    shot = ds.shot("cam0")
+    assert (shot.camera, shot.block, shot.lights, shot.projector, shot.focus_distance) == \
+        ("cam0", "cameras", ("key", "fill"), None, None)
+    assert shot.images.png == "images/cam0.png" and shot.packed_with is None and shot.rectified_from is None
+    assert m.layers("cam0")["depth"] == "truth/cam0/depth.exr" and m.layers("nope") == {}
+    assert {lid: light.type for lid, light in m.lights.items()} == {"key": "point", "fill": "ambient"}
+    assert tuple(m.lights["key"].position) == tuple(data["lights"]["key"]["position"])
+    assert m.scene.name == "sphere-on-plane" and m.objects == ("ball", "ground")
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda m: m["shots"][0]["images"].pop("png"), "manifest.json: shots[0].images: missing key 'png'"),
+    (lambda m: m["shots"][0].update(seed="7"), "manifest.json: shots[0].seed: expected an integer, got a string"),
+    (lambda m: m.update(schema=2), "manifest.json: schema: manifest schema 2 is not supported (expected 1)"),
+    (lambda m: m["cameras"]["cam0"].update(block=None),
+     "manifest.json: cameras.cam0.block: expected a string, got null"),
+    (lambda m: m.pop("truth"), "manifest.json: missing key 'truth'"),
+    (lambda m: m["lights"]["key"].update(type="spot"),
+     "manifest.json: lights.key.type: expected one of 'point', 'ambient'"),
+])
+def test_manifest_errors_name_the_file_and_key(sphere_dataset, tmp_path, change, message):
+    import shutil
+
+    root = tmp_path / "copy"
+    shutil.copytree(sphere_dataset, root)
+    data = json.loads((root / "manifest.json").read_text())
+    change(data)
+    (root / "manifest.json").write_text(json.dumps(data))
+    with pytest.raises(UserError) as info:
+        dataset.load(root)
+    assert str(info.value).startswith(str(root / "manifest.json")) and message in str(info.value)
+
+
+def test_the_resolved_scene_is_read_once_here(sphere_dataset):
+    from generator.scene.config import Scene, load_scene
+
+    ds = dataset.load(sphere_dataset)
+    assert ds.scene_file == sphere_dataset / "scene.resolved.yaml"
+    scene = ds.scene()
+    assert isinstance(scene, Scene) and scene == load_scene(ds.scene_file) and scene.name == "sphere-on-plane"
+    assert ds.scene_data()["name"] == "sphere-on-plane" and [o["id"] for o in ds.scene_data()["objects"]] == \
+        ["ball", "ground"]
+    assert [type(g).__name__ for g in ds.geometry()] == ["SphereGeometry", "RectangleGeometry"]
+
+
 def test_file_formats(sphere_dataset):
     root = sphere_dataset
     cam = json.loads((root / "cameras/cam0.json").read_text())
@@ -72,7 +129,7 @@ def test_png_exposure_and_srgb(sphere_dataset):
     ds = dataset.load(sphere_dataset)
     rgb = ds.image("cam0").astype(np.float64)
     png = ds.image("cam0", "png").astype(np.float64) / 65535
-    scale = ds.manifest["exposure"]["cam0"]
+    scale = ds.manifest.exposure["cam0"]
     # ≤ 0.1 % of pixels clip (the 99.9th percentile maps to full scale)
     clipped = (rgb.max(axis=-1) * scale > 1).mean()
     assert clipped <= 0.0011
@@ -153,22 +210,21 @@ def test_bad_overrides(capsys):
 def test_every_shipped_scene_renders(name, tmp_path, mitsuba):
     root = render_dataset(SCENES / name, tmp_path / "out", overrides=Overrides(resolution_scale=0.1, spp=4))
     ds = dataset.load(root)
-    assert ds.manifest["complete"] and ds.verify() == []
+    assert ds.manifest.complete and ds.verify() == []
     for shot in ds.shots:
-        img = ds.image(shot["id"])
-        black_reference = shot["projector"] is not None and shot["projector"]["frame"].endswith("_black") \
-            and not shot["lights"]
+        img = ds.image(shot.id)
+        black_reference = shot.projector is not None and shot.projector.frame.endswith("_black") and not shot.lights
         assert np.isfinite(img).all() and (img.mean() > 0 or black_reference)
     for cid in ds.cameras:
         assert (ds.truth(cid, "mask") > 0).mean() > 0.1, cid  # the objects are in view
     if name == "benchmark.yaml":  # every export format is written for the default scene
-        from generator.export.formats import EXPORTERS, export_dataset
+        from generator.export import EXPORTERS, export_dataset
 
         written = export_dataset(root, ["all"])
         assert set(written) == set(EXPORTERS)
         for folder in written.values():
             assert any(p.is_file() for p in folder.rglob("*"))
-        ref = ds.manifest["truth"]["reference_00"]
+        ref = ds.manifest.layers("reference_00")
         assert {"mask", "noshadow", "uniformity", "discontinuity"} <= set(ref)  # the benchmark's masks
     check_golden(name, root, mitsuba[2])
 

@@ -1,4 +1,4 @@
-"""The ``plasterbench`` command: parses arguments and calls the pipeline, nothing more."""
+"""The ``plasterbench`` command: parses arguments, calls generator.api, prints; nothing more."""
 
 from __future__ import annotations
 
@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="sampler seed (overrides render.seed)")
     r.add_argument("--resolution-scale", type=float, help="scale every camera's image size (e.g. 0.25 for a preview)")
     r.add_argument("--preview", action="store_true",
-                   help="a quick look: --resolution-scale 0.25 and --spp 16 unless given; output renders/<name>-preview/")
+                   help="a quick look: --resolution-scale 0.25 and --spp 16 unless given; "
+                        "output renders/<name>-preview/")
     r.add_argument("--no-report", action="store_true", help="skip writing DIR/report/index.html")
     r.add_argument("--executor", choices=("local", "dask"), default="local",
                    help="local (default; Mitsuba uses every core) or dask: send the renders to a cluster")
@@ -65,30 +66,18 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_render(args) -> int:
-    from generator.pipeline.run import Interrupted, Overrides, render_dataset
+    from generator import api
 
-    spp, scale = args.spp, args.resolution_scale
-    if args.preview:
-        spp = 16 if spp is None else spp
-        scale = 0.25 if scale is None else scale
-    overrides = Overrides(spp=spp, resolution_scale=scale, seed=args.seed)
     try:
-        root = render_dataset(args.scene, args.out, variant=args.variant, overrides=overrides, force=args.force,
-                              suffix="-preview" if args.preview else "", executor=args.executor,
-                              scheduler=args.scheduler)
-    except Interrupted as exc:
+        ds = api.render(args.scene, args.out, variant=args.variant, spp=args.spp, seed=args.seed,
+                        resolution_scale=args.resolution_scale, preview=args.preview, force=args.force,
+                        executor=args.executor, scheduler=args.scheduler, export=args.export or (), report=False)
+    except api.Interrupted as exc:
         sys.stderr.write(f"{exc}\n")
         return 130
-    if args.export:
-        from generator.export.formats import export_dataset
-
-        export_dataset(root, args.export)
     if not args.no_report:
-        from generator.report.page import write_report
-
-        page = write_report(root)
-        sys.stdout.write(f"report: {page}\n")
-    sys.stdout.write(f"dataset written to {root}\n")
+        sys.stdout.write(f"report: {api.write_report(ds)}\n")
+    sys.stdout.write(f"dataset written to {ds.root}\n")
     if args.preview:
         scene = args.scene or "scenes/benchmark.yaml"
         sys.stdout.write(f"this was a preview; the full set: plasterbench render {scene}\n")
@@ -96,32 +85,32 @@ def _cmd_render(args) -> int:
 
 
 def _cmd_plan(args) -> int:
-    from generator.pipeline.run import Overrides, plan_table
+    from generator import api
 
-    overrides = Overrides(spp=args.spp, resolution_scale=args.resolution_scale, seed=args.seed)
-    sys.stdout.write(plan_table(args.scene, overrides, args.out))
+    sys.stdout.write(api.plan_table(args.scene, args.out, spp=args.spp, seed=args.seed,
+                                    resolution_scale=args.resolution_scale))
     return 0
 
 
 def _cmd_validate(args) -> int:
-    from generator.pipeline.run import summary, validate
+    from generator import api
 
-    scene = validate(args.scene)
-    sys.stdout.write(f"{args.scene}: valid — {summary(scene, args.scene)}\n")
+    scene = api.validate(args.scene)
+    sys.stdout.write(f"{args.scene}: valid — {api.summary(scene)}\n")
     return 0
 
 
 def _cmd_info(args) -> int:
-    from generator.dataset.reader import load
+    from generator import api
 
-    ds = load(args.dataset)
+    ds = api.open_dataset(args.dataset)
     m = ds.manifest
-    g = m["generator"]
+    g = m.generator
     lines = [
         f"dataset  {ds.root}",
-        f"scene    {m['scene']['name']} (sha256 {m['scene']['sha256'][:12]})",
-        f"render   plasterbench {g['version']}, Mitsuba {g['mitsuba']}, drjit {g['drjit']}, variant {g['variant']}",
-        f"status   {'complete' if m.get('complete') else 'INCOMPLETE (run render again to resume)'}",
+        f"scene    {m.scene.name} (sha256 {m.scene.sha256[:12]})",
+        f"render   plasterbench {g.version}, Mitsuba {g.mitsuba}, drjit {g.drjit}, variant {g.variant}",
+        f"status   {'complete' if m.complete else 'INCOMPLETE (run render again to resume)'}",
         f"cameras  {len(ds.cameras)}",
     ]
     for cid, cam in ds.cameras.items():
@@ -130,17 +119,17 @@ def _cmd_info(args) -> int:
                      f"cx {K[0, 2]:.2f} cy {K[1, 2]:.2f}, C {[round(c, 4) for c in cam.C.tolist()]}")
     lines.append(f"shots    {len(ds.shots)}")
     for s in ds.shots:
-        lines.append(f"  {s['id']}: camera {s['camera']}, lights {', '.join(s['lights']) or '-'}")
-    layers = sorted({name for t in m["truth"].values() for name in t})
+        lines.append(f"  {s.id}: camera {s.camera}, lights {', '.join(s.lights) or '-'}")
+    layers = sorted({name for t in m.truth.values() for name in t})
     lines.append(f"truth    {', '.join(layers)}")
     bad = ds.verify()
-    lines.append(f"files    {len(m['files'])}, " + ("all sha256 match" if not bad else f"{len(bad)} differ: {bad[:5]}"))
+    lines.append(f"files    {len(m.files)}, " + ("all sha256 match" if not bad else f"{len(bad)} differ: {bad[:5]}"))
     sys.stdout.write("\n".join(lines) + "\n")
     return 0 if not bad else 1
 
 
 def _cmd_presets(args) -> int:
-    from generator.cameras.camera import CAMERA_PRESETS
+    from generator.scene.intrinsics import CAMERA_PRESETS
 
     for name, p in CAMERA_PRESETS.items():
         sys.stdout.write(f"{name}: {p.width}×{p.height} px, fx {p.fx:.2f} fy {p.fy:.2f} cx {p.cx:.2f} cy {p.cy:.2f}\n")
@@ -171,8 +160,8 @@ def _cmd_evaluate(args) -> int:
     return evaluate_cli.run(args)
 
 
-COMMANDS = {"render": _cmd_render, "plan": _cmd_plan, "validate": _cmd_validate, "info": _cmd_info, "presets": _cmd_presets,
-            "patterns": _cmd_patterns, "evaluate": _cmd_evaluate, "report": _cmd_report,
+COMMANDS = {"render": _cmd_render, "plan": _cmd_plan, "validate": _cmd_validate, "info": _cmd_info,
+            "presets": _cmd_presets, "patterns": _cmd_patterns, "evaluate": _cmd_evaluate, "report": _cmd_report,
             "export": _cmd_export}
 
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from generator.errors import UserError
 
@@ -43,9 +42,10 @@ defaults (see docs/metrics.md for why):
             images is 1.5 mm" then gives a = 0.9; delta = 1
   3D threshold = g x delta; roughness radius = 5 x the median point spacing
   masks   uniform: mean squared horizontal gradient of the 8-bit grey image over 3x3 < 4
-          (Scharstein & Szeliski 2002); discontinuity: neighbours contradicting each
-          other's tangent plane by > 1 % of the depth, dilated to 9x9 (Middlebury's gap 2
-          at the benchmark's 200 px disparity is 1 %)
+          (Scharstein & Szeliski 2002); discontinuity: a relative depth step > 1 % between
+          neighbours that the slope on neither side explains, dilated to 5x5 (Middlebury's
+          gap 2 at the benchmark's 200 px disparity is 1 %); with these defaults the
+          dataset's own truth uniformity.png and discontinuity.png are used
   L       = the image diagonal in the plane at the median truth depth: Z sqrt((W/fx)^2 + (H/fy)^2)
   border  = 3 px (maps) or 2.5 mm (clouds), removed before --register
 
@@ -106,7 +106,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     rv.add_argument("--uniform-threshold", type=float, default=4.0, metavar="T",
                     help="uniformity threshold, grey levels^2 (4)")
     rv.add_argument("--discontinuity-gap", type=float, default=0.01, metavar="F", help="relative depth gap (0.01)")
-    rv.add_argument("--discontinuity-width", type=int, default=9, metavar="PX", help="dilation width (9)")
+    rv.add_argument("--discontinuity-width", type=int, default=2, metavar="PX",
+                    help="dilation radius: a (2 PX + 1)^2 square (2)")
     d3 = p.add_argument_group("3D figures")
     d3.add_argument("--threshold", type=float, metavar="T", help="outlier/completeness/F-score threshold, metres "
                                                                  "(default g x delta)")
@@ -129,7 +130,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _reconstruction(args):
-    from generator.evaluate.core import Reconstruction
+    from generator.evaluate.settings import Reconstruction
 
     given = [k for k in INPUTS if getattr(args, k, None)]
     if len(given) != 1:
@@ -146,9 +147,9 @@ def _reconstruction(args):
 
 
 def _settings(args):
-    from generator.evaluate.core import Settings
+    from generator.evaluate.settings import Settings
 
-    for key in ("uniform_window", "discontinuity_width", "reference_samples"):
+    for key in ("uniform_window", "reference_samples"):
         if getattr(args, key) < 1:
             raise UserError(f"must be >= 1, got {getattr(args, key)}", path="--" + key.replace("_", "-"))
     return Settings(tolerance=args.tolerance, tolerance_relative=args.tolerance_relative, delta=args.delta,
@@ -162,17 +163,11 @@ def _settings(args):
 
 def run(args) -> int:
     """Execute ``plasterbench evaluate``; returns the exit status (0)."""
-    from generator.evaluate.core import default_output, evaluate, write_evaluation
+    from generator import api
     from generator.evaluate.report import format_table
 
-    recon = _reconstruction(args)
-    result = evaluate(args.dataset, recon, camera=args.camera, settings=_settings(args))
-    out = Path(args.out) if args.out else default_output(args.dataset, recon, args.name)
-    try:
-        write_evaluation(result, out, pictures=not args.no_pictures)
-    except OSError as exc:
-        raise UserError(f"cannot write the evaluation: {exc.strerror or exc}", file=str(out)) from None
-    result.report["files"] = [str(out / f) for f in result.report.get("files", [])]
+    result = api.evaluate(args.dataset, args.camera, reconstruction=_reconstruction(args), settings=_settings(args),
+                          out=args.out, name=args.name, pictures=not args.no_pictures)
     if args.json:
         sys.stdout.write(json.dumps(result.report, indent=2, sort_keys=True) + "\n")
     else:

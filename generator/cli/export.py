@@ -11,7 +11,7 @@ import argparse
 import sys
 
 from generator.errors import UserError
-from generator.export.formats import EXPORTERS, ExportOptions, export_dataset
+from generator.export import EXPORTERS, ExportOptions
 
 _EPILOG = """\
 formats (each written to DIR/exports/FORMAT/, replacing an earlier export of it):
@@ -80,12 +80,12 @@ def run(args) -> int:
     """Execute ``plasterbench export``; returns the exit status (0)."""
     if not args.formats:
         raise UserError(f"give --format: {', '.join(EXPORTERS)} or all", path="--format")
-    options = options_from_args(args)
-    skipped: dict[str, str] = {}
-    written = export_dataset(args.dataset, args.formats, options, skipped=skipped)
+    from generator import api
+
+    done = api.export_formats(args.dataset, args.formats, options=options_from_args(args))
     for fmt in EXPORTERS:
-        if fmt in written:
-            sys.stdout.write(f"{fmt}: {written[fmt]}\n")
-        elif fmt in skipped:
-            sys.stderr.write(f"{fmt}: skipped, {skipped[fmt]}\n")
+        if fmt in done.written:
+            sys.stdout.write(f"{fmt}: {done.written[fmt]}\n")
+        elif fmt in done.skipped:
+            sys.stderr.write(f"{fmt}: skipped, {done.skipped[fmt]}\n")
     return 0

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from generator.errors import UserError
+from generator.numbers import format_number
 
 _RESOLUTION = re.compile(r"^\s*(\d+)\s*[xX×]\s*(\d+)\s*$")
 
@@ -110,14 +111,6 @@ def _render(args) -> int:
     return 0
 
 
-def _fmt(value: float, digits: int = 3) -> str:
-    if math.isnan(value):
-        return "nan"
-    if math.isinf(value):
-        return "inf"
-    return f"{value:.{digits}f}"
-
-
 def _describe(args) -> int:
     from generator.scene.patterns import describe
 
@@ -131,10 +124,12 @@ def _describe(args) -> int:
             values = {k: (None if not math.isfinite(v) else v) for k, v in d.as_dict().items()}
             lines.append(json.dumps({"frame": frame.id_suffix, "index": frame.index, **values}, sort_keys=True))
         else:
-            lines.append(f"{frame.id_suffix:<{width}}  mean {_fmt(d.mean)}  std {_fmt(d.std)}  "
-                         f"dark {_fmt(d.dark_fraction)} (< {_fmt(d.dark_threshold)})  "
-                         f"acf width {_fmt(d.acf_width_px, 2)} px (x {_fmt(d.acf_width_x_px, 2)}, "
-                         f"y {_fmt(d.acf_width_y_px, 2)})")
+            mean, std, dark, below = (format_number(v, 3, fixed=True)
+                                      for v in (d.mean, d.std, d.dark_fraction, d.dark_threshold))
+            acf, acf_x, acf_y = (format_number(v, 2, fixed=True)
+                                 for v in (d.acf_width_px, d.acf_width_x_px, d.acf_width_y_px))
+            lines.append(f"{frame.id_suffix:<{width}}  mean {mean}  std {std}  dark {dark} (< {below})  "
+                         f"acf width {acf} px (x {acf_x}, y {acf_y})")
     sys.stdout.write("\n".join(lines) + "\n")
     return 0
 

@@ -26,8 +26,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     """Execute ``plasterbench report DIR``; returns the exit status (0)."""
-    from generator.report.page import write_report
+    from generator import api
 
-    index = write_report(args.dataset, force=args.force)
+    index = api.write_report(args.dataset, force=args.force)
     sys.stdout.write(f"report written to {index}\n")
     return 0

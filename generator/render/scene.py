@@ -18,7 +18,7 @@ import numpy as np
 
 from generator.scene import config as cfg
 from generator.cameras.camera import PinholeCamera
-from generator.scene.geometry import Geometry, MeshGeometry, RectangleGeometry, SphereGeometry
+from generator.scene.geometry import Geometry, MeshGeometry, RectangleGeometry, SphereGeometry, shape_key
 
 _registered: set[str] = set()
 
@@ -145,11 +145,6 @@ def bsdf_dict(material: cfg.Material) -> dict:
     # Two-sided so that a plane given with its normal away from a camera is still lit;
     # for closed solids it changes nothing.
     return {"type": "twosided", "material": {"type": "diffuse", "reflectance": _rgb(material.rgb)}}
-
-
-def shape_key(index: int) -> str:
-    """Mitsuba dictionary key of object ``index`` (0-based); maps ray hits back to objects."""
-    return f"object_{index:04d}"
 
 
 def _mesh_object(mi, dr, name: str, geom: MeshGeometry, bsdf) -> object:

@@ -1,0 +1,344 @@
+"""The public Python API: what ``plasterbench`` does, as functions that return typed objects.
+
+    from generator import api
+
+    scene = api.load_scene("scenes/sphere_on_plane.yaml")       # or a dict, validated alike
+    ds = api.render(scene, "renders/sphere", resolution_scale=0.5, spp=4)   # → Dataset
+    depth = ds.truth("cam0", "depth")                            # (H, W) float32, metres, camera z
+    result = api.evaluate(ds, "cam0", depth="my_depth.pfm")      # → Evaluation (written to DIR/evaluations/)
+    folder = api.export(ds, "colmap")                            # → Path of DIR/exports/colmap
+    mi_scene, sensor = api.mitsuba_scene(scene, "cam0")          # the Mitsuba objects of that camera
+
+The command line (generator.cli) is a thin layer over these functions: the same defaults, the
+same checks, the same :class:`~generator.errors.UserError` messages (file, key path, what is
+wrong). A scene may be given as a YAML path, as plain data (a dict as the YAML would parse to)
+or as a loaded :class:`~generator.scene.config.Scene`; ``None`` is the default benchmark scene.
+A path goes to the pipeline as it is, so its later errors (a mesh that does not load, a pattern
+not found) name the file; a loaded Scene's name no file.
+
+Importing this module loads no renderer: Mitsuba is imported by :func:`render` and
+:func:`mitsuba_scene` only, through generator.render.backend.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Union
+
+from generator import pipeline
+from generator.dataset.reader import Dataset, load
+from generator.errors import UserError, did_you_mean
+from generator.evaluate.results import Evaluation
+from generator.evaluate.settings import Reconstruction, Settings
+from generator.export import ExportOptions
+from generator.pipeline import DEFAULT_SCENE, Interrupted, Overrides, Plan, make_plan, render_dataset
+from generator.scene.config import Scene, scene_from_data
+from generator.scene.config import load_scene as load_scene_file
+
+# What a scene argument may be: a YAML file, plain data, a loaded Scene (None: the default scene).
+SceneSource = Union[str, os.PathLike, Mapping, Scene, None]
+# What a dataset argument may be: its folder or an opened Dataset.
+DatasetSource = Union[str, os.PathLike, Dataset]
+
+DICT_NAME = "<dict>"  # how errors name a scene given as plain data (unless a name is given)
+
+PREVIEW_SPP = 16  # `--preview`: these unless spp / resolution_scale are given
+PREVIEW_SCALE = 0.25
+PREVIEW_SUFFIX = "-preview"  # appended to the default output folder's name
+
+
+# --------------------------------------------------------------------------------------------
+# Scenes
+
+
+def _plain(value: Any) -> Any:
+    """Plain data as YAML parses to: mappings → dicts, tuples → lists (the schema reads those)."""
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def load_scene(source: str | os.PathLike | Mapping | Scene, base_dir: str | os.PathLike | None = None, *,
+               name: str | None = None) -> Scene:
+    """A validated :class:`~generator.scene.config.Scene` from a YAML file or from plain data.
+
+    Plain data (a dict as ``yaml.safe_load`` of a scene file gives) is validated exactly like a
+    file: an error is a :class:`~generator.errors.UserError` naming ``name`` (default
+    ``"<dict>"``) and the key path, e.g. ``<dict>: objects[0].radius: must be > 0, got -0.1``.
+    Its relative mesh and pattern paths resolve against ``base_dir`` (default: the working
+    directory), as a file's resolve against its folder (``base_dir`` is ignored for a file).
+    A Scene is returned as it is.
+    """
+    if isinstance(source, Scene):
+        return source
+    if isinstance(source, Mapping):
+        label = name or DICT_NAME
+        # scene_from_data resolves relative paths against the folder of the file it is told of
+        anchor = Path(base_dir if base_dir is not None else ".").resolve() / "scene.yaml"
+        try:
+            return scene_from_data(_plain(source), file=str(anchor))
+        except UserError as exc:
+            raise UserError(exc.message, file=label, path=exc.path) from None
+    return load_scene_file(source)
+
+
+def _pipeline_scene(source: SceneSource, base_dir, name: str | None = None) -> tuple[object, Path | None]:
+    """(what the pipeline takes as its scene, the file errors name): a path goes through as it is
+    (so the pipeline's messages are the command line's), plain data is loaded here first."""
+    if source is None or isinstance(source, (str, os.PathLike)):
+        return source, None
+    scene = load_scene(source, base_dir, name=name)
+    return scene, Path(name or DICT_NAME) if isinstance(source, Mapping) else None
+
+
+def overrides(spp: int | None = None, seed: int | None = None, resolution_scale: float | None = None,
+              preview: bool = False) -> Overrides:
+    """The render-setting overrides of the ``render`` options (``preview``: spp 16 and scale 0.25
+    unless given). Checked when applied, like scene values (``--spp: ... got 12``)."""
+    if preview:
+        spp = PREVIEW_SPP if spp is None else spp
+        resolution_scale = PREVIEW_SCALE if resolution_scale is None else resolution_scale
+    return Overrides(spp=spp, resolution_scale=resolution_scale, seed=seed)
+
+
+def validate(source: SceneSource, base_dir: str | os.PathLike | None = None, *, name: str | None = None
+             ) -> Scene:
+    """Load a scene and check everything a render would need short of rendering: the geometry
+    builds, the acquisition expands, every pattern in use loads. Returns the Scene."""
+    if source is None or isinstance(source, (str, os.PathLike)):
+        return pipeline.validate(source if source is not None else DEFAULT_SCENE)
+    scene, scene_file = _pipeline_scene(source, base_dir, name)
+    checked = make_plan(scene, scene_file=scene_file)  # geometry, acquisition, the patterns of the shots
+    for p in scene.projectors:
+        checked.patterns.sequence(p.id, p.pattern)  # a projector's own pattern too
+    return scene
+
+
+def summary(scene: Scene) -> str:
+    """One line: objects, lights, projectors, cameras (with blocks), shots, quality."""
+    return pipeline.summary(scene)
+
+
+def plan(scene: SceneSource = None, *, spp: int | None = None, seed: int | None = None,
+         resolution_scale: float | None = None, preview: bool = False,
+         base_dir: str | os.PathLike | None = None) -> Plan:
+    """Everything a :func:`render` with these options would do, computed without a renderer:
+    cameras, shots, render units and the jobs with the hash of each job's inputs."""
+    scene_arg, scene_file = _pipeline_scene(scene, base_dir)
+    return make_plan(scene_arg, overrides(spp, seed, resolution_scale, preview), scene_file=scene_file)
+
+
+def plan_table(scene: SceneSource = None, out: str | os.PathLike | None = None, *, spp: int | None = None,
+               seed: int | None = None, resolution_scale: float | None = None, preview: bool = False,
+               base_dir: str | os.PathLike | None = None) -> str:
+    """The plan as text, one line per job: kind, input hash, id, what it makes; with ``out``,
+    whether that dataset folder already has the job done with the same inputs."""
+    scene_arg, scene_file = _pipeline_scene(scene, base_dir)
+    return pipeline.plan_table(scene_arg, overrides(spp, seed, resolution_scale, preview), out, scene_file=scene_file)
+
+
+# --------------------------------------------------------------------------------------------
+# Rendering
+
+
+@dataclass(frozen=True)
+class Exports:
+    """What an export of several formats wrote."""
+
+    # format → its folder, DIR/exports/<format>/
+    written: dict[str, Path] = field(default_factory=dict)
+    # format → why nothing was written (a format that "all" named but the dataset has nothing for)
+    skipped: dict[str, str] = field(default_factory=dict)
+
+
+def render(scene: SceneSource = None, out: str | os.PathLike | None = None, *, variant: str = "auto",
+           spp: int | None = None, seed: int | None = None, resolution_scale: float | None = None,
+           preview: bool = False, force: bool = False, executor: str = "local", scheduler: str | None = None,
+           export: str | Sequence[str] = (), report: bool = True, base_dir: str | os.PathLike | None = None
+           ) -> Dataset:
+    """Render ``scene`` into a dataset folder, as ``plasterbench render`` does; return it opened.
+
+    ``out``: default ``renders/<scene name>/`` (``renders/<scene name>-preview/`` with
+    ``preview``). ``variant``: auto | cuda_ad_rgb | llvm_ad_rgb | scalar_rgb. ``spp``, ``seed``,
+    ``resolution_scale`` override the scene's render settings and are checked like them;
+    ``preview`` is spp 16 and scale 0.25 unless given. ``force`` re-renders everything and may
+    overwrite another scene's dataset. ``executor``: local, or dask with ``scheduler`` the
+    cluster's address. ``export``: formats to write afterwards (as :func:`export_formats`);
+    ``report``: write ``DIR/report/index.html``. A re-run into the same folder resumes.
+    Ctrl-C raises :class:`~generator.pipeline.run.Interrupted` after keeping every finished job.
+    """
+    scene_arg, scene_file = _pipeline_scene(scene, base_dir)
+    root = render_dataset(scene_arg, out, variant=variant, overrides=overrides(spp, seed, resolution_scale, preview),
+                          force=force, suffix=PREVIEW_SUFFIX if preview else "", executor=executor,
+                          scheduler=scheduler, scene_file=scene_file)
+    if export:
+        export_formats(root, [export] if isinstance(export, str) else list(export))
+    if report:
+        write_report(root)
+    return load(root)
+
+
+def mitsuba_scene(scene: SceneSource, camera_id: str, *, shot: str | None = None, variant: str = "auto",
+                  spp: int | None = None, seed: int | None = None, resolution_scale: float | None = None,
+                  base_dir: str | os.PathLike | None = None) -> tuple[Any, Any]:
+    """(mitsuba.Scene, mitsuba.Sensor) with which the pipeline renders ``shot`` (default: the
+    camera's first shot) of camera ``camera_id``: the lights, projector frame and objects of that
+    shot, and the camera as a Mitsuba sensor with the plan's spp and sampler.
+
+    ``mi.render(mi_scene, sensor=sensor, spp=spp, seed=seed)`` with the shot's seed (the
+    manifest's ``shots[i].seed``) gives the dataset's linear radiance (``images/<shot>.exr``).
+    Exceptions: a camera with lens distortion gets the oversampled pinhole sensor the pipeline
+    renders before resampling into the distorted pixels; a shot packed with others
+    (``render.pack_channels``) shows its own frame alone, so it matches only up to noise.
+    Rectified cameras have no sensor: their images are resampled from the original camera's.
+    """
+    from generator.pipeline.mitsuba_scenes import MitsubaScenes
+    from generator.render import backend
+    from generator.render.scene import load_sensor
+
+    the_plan = plan(scene, spp=spp, seed=seed, resolution_scale=resolution_scale, base_dir=base_dir)
+    the_shot = _shot_of(the_plan, camera_id, shot)
+    mi, dr, _ = backend.mitsuba(variant)
+    mi_scene = MitsubaScenes(the_plan, mi, dr).get((the_shot,))
+    settings = the_plan.scene.render
+    sensor = load_sensor(mi, dr, _rendered_camera(the_plan, camera_id), settings.spp, settings.sampler)
+    return mi_scene, sensor
+
+
+def _shot_of(the_plan: Plan, camera_id: str, shot_id: str | None):
+    """The plan's shot ``shot_id`` of camera ``camera_id`` (default its first); UserError if none."""
+    if camera_id not in the_plan.cameras:
+        raise UserError(f"no camera {camera_id!r}{did_you_mean(camera_id, the_plan.cameras)}", path="camera")
+    shots = [s for s in the_plan.shots if s.camera == camera_id]
+    if not shots:
+        raise UserError(f"camera {camera_id!r} has no shots of its own (a rectified camera's images are "
+                        "resampled from its original's)", path="camera")
+    if shot_id is None:
+        return shots[0]
+    for s in shots:
+        if s.id == shot_id:
+            return s
+    raise UserError(f"camera {camera_id!r} has no shot {shot_id!r}{did_you_mean(shot_id, [s.id for s in shots])}",
+                    path="shot")
+
+
+def _rendered_camera(the_plan: Plan, camera_id: str):
+    """The pinhole camera Mitsuba renders for ``camera_id``: the camera itself, or for a camera
+    with lens distortion the oversampled pinhole covering its frame (generator.cameras.distortion)."""
+    from generator.cameras.distortion import oversampled_camera
+
+    cam = the_plan.cameras[camera_id]
+    if cam.distortion is None:
+        return cam
+    factor = the_plan.sensors[camera_id].oversample
+    K_over, (width, height) = oversampled_camera(cam.K, cam.width, cam.height, cam.distortion, factor)
+    return replace(cam, width=width, height=height, K=K_over, distortion=None)
+
+
+# --------------------------------------------------------------------------------------------
+# Datasets
+
+
+def open_dataset(path: str | os.PathLike) -> Dataset:
+    """The rendered dataset in folder ``path`` (numpy only, no renderer); UserError if it is none."""
+    return load(path)
+
+
+def _dataset(dataset: DatasetSource) -> Dataset:
+    return dataset if isinstance(dataset, Dataset) else load(dataset)
+
+
+_RECONSTRUCTIONS = ("depth", "disparity", "normals", "cloud", "mesh")
+
+
+def evaluate(dataset: DatasetSource, camera: str | None = None, *, depth: str | os.PathLike | None = None,
+             disparity: str | os.PathLike | None = None, normals: str | os.PathLike | None = None,
+             cloud: str | os.PathLike | None = None, mesh: str | os.PathLike | None = None,
+             reconstruction: Reconstruction | None = None, settings: Settings | None = None,
+             out: str | os.PathLike | None = None, name: str | None = None, pictures: bool = True,
+             write: bool = True, **reading: Any) -> Evaluation:
+    """Score one reconstruction against the dataset's exact ground truth (docs/metrics.md).
+
+    Give exactly one of ``depth``, ``disparity``, ``normals`` (maps in the pixels of ``camera``)
+    or ``cloud``, ``mesh`` (world frame, metres) — or a whole ``reconstruction``. ``reading``:
+    the other fields of :class:`~generator.evaluate.settings.Reconstruction` (scale, channel,
+    invalid, right, baseline, doffs, frame, convention). ``settings``: every parameter of the
+    figures (default: the documented defaults). With ``write`` the evaluation is written to ``out`` (default
+    ``DIR/evaluations/<name or input stem>/``) and ``report["files"]`` lists its files' paths.
+    """
+    from generator.evaluate.core import evaluate as score
+    from generator.evaluate.results import default_output, write_evaluation
+
+    given = {k: v for k, v in zip(_RECONSTRUCTIONS, (depth, disparity, normals, cloud, mesh)) if v is not None}
+    if reconstruction is None:
+        if len(given) != 1:
+            raise UserError("give exactly one reconstruction: depth, disparity, normals, cloud or mesh"
+                            + (f" (got {', '.join(given)})" if given else ""))
+        ((kind, path),) = given.items()
+        reconstruction = Reconstruction(kind=kind, path=path, **reading)
+    elif given or reading:
+        raise UserError("give a reconstruction or its file and reading options, not both")
+    root = _dataset(dataset).root
+    result = score(root, reconstruction, camera=camera, settings=settings or Settings())
+    if write:
+        folder = Path(out) if out is not None else default_output(root, reconstruction, name)
+        try:
+            written = write_evaluation(result, folder, pictures=pictures)
+        except OSError as exc:
+            raise UserError(f"cannot write the evaluation: {exc.strerror or exc}", file=str(folder)) from None
+        result.report["files"] = [str(folder / f) for f in written]
+    return result
+
+
+def _export_options(options: ExportOptions | None, option_fields: dict) -> ExportOptions:
+    known = {f.name for f in fields(ExportOptions)}
+    for key in option_fields:
+        if key not in known:
+            raise TypeError(f"unknown export option {key!r}; options: {', '.join(sorted(known))}")
+    return replace(options or ExportOptions(), **option_fields)
+
+
+def export(dataset: DatasetSource, fmt: str, *, out: str | os.PathLike | None = None,
+           options: ExportOptions | None = None, **option_fields: Any) -> Path:
+    """Write the dataset in format ``fmt`` (colmap, mvsnet, middlebury, diligent, ply, opencv)
+    into ``out`` (default ``DIR/exports/<fmt>/``, replacing an earlier export); return the folder.
+    ``option_fields``: fields of :class:`~generator.export.ExportOptions` (shot_filter,
+    blocks, points, spacing, jpeg_quality, depth_num)."""
+    from generator.export import export as export_one
+
+    return export_one(_dataset(dataset), fmt, _export_options(options, option_fields), out=out)
+
+
+def export_formats(dataset: DatasetSource, formats: Sequence[str], *, options: ExportOptions | None = None,
+                   **option_fields: Any) -> Exports:
+    """Write several formats (names, comma lists or ``all``) as ``plasterbench export`` does; a
+    format that only ``all`` named and the dataset has nothing for is skipped, with the reason."""
+    from generator.export import export_dataset
+
+    skipped: dict[str, str] = {}
+    root = _dataset(dataset).root
+    written = export_dataset(root, list(formats), _export_options(options, option_fields), skipped=skipped)
+    return Exports(written=written, skipped=skipped)
+
+
+def write_report(dataset: DatasetSource, *, force: bool = False) -> Path:
+    """Write ``DIR/report/index.html`` (images whose sources are unchanged are kept; ``force``
+    rebuilds them); return the page's path."""
+    from generator.report.page import write_report as write_page
+
+    return write_page(_dataset(dataset).root, force=force)
+
+
+__all__ = [
+    # functions
+    "load_scene", "validate", "summary", "overrides", "plan", "render", "mitsuba_scene", "open_dataset",
+    "evaluate", "export", "export_formats", "write_report",
+    # the typed objects they take and return
+    "Scene", "Plan", "Overrides", "Dataset", "Reconstruction", "Settings", "Evaluation", "ExportOptions", "Exports",
+    "UserError", "Interrupted", "SceneSource", "DatasetSource",
+]
