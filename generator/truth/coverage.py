@@ -8,6 +8,7 @@ import numpy as np
 
 from generator.cameras.camera import PinholeCamera
 from generator.truth.layers import read_depth, read_vectors
+from generator.truth.visibility import seen_by
 
 
 def _sample_points(root: Path, cams: list[PinholeCamera], truth: dict[str, dict[str, str]],
@@ -38,14 +39,7 @@ def coverage(root: Path, cams: list[PinholeCamera], truth: dict[str, dict[str, s
     X = _sample_points(root, cams, truth, points_per_camera, rng)
     counts = np.zeros(len(X), dtype=int)
     for c in cams:
-        uv = c.project(X)
-        z = c.world_to_camera(X)[:, 2]
-        u, v = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
-        inside = (z > 0) & (u >= 0) & (u < c.width) & (v >= 0) & (v < c.height)
-        seen = np.zeros(len(X), dtype=bool)
-        zd = depth[c.id][v[inside], u[inside]]
-        seen[inside] = np.abs(zd - z[inside]) <= tolerance * z[inside]
-        counts += seen
+        counts += seen_by(c, X, depth[c.id], tolerance=tolerance, sampling="nearest", test="same_surface")
     return {"points": int(len(X)), "share_seen_by_3": networks.coverage(counts, 3),
             "histogram": {str(k): int((counts == k).sum()) for k in range(int(counts.max(initial=0)) + 1)},
             "rule": f"points sampled from each camera's truth positions ({points_per_camera} per camera, seed 0); "

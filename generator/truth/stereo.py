@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from generator.cameras.camera import PinholeCamera
-from generator.raster import SAMPLE_MODES, sample_depth, sample_image
+from generator.truth.visibility import seen_by
 
 
 def occlusion_mask(position: np.ndarray, camera: PinholeCamera, other: PinholeCamera, depth_other: np.ndarray,
@@ -46,33 +46,15 @@ def occlusion_mask(position: np.ndarray, camera: PinholeCamera, other: PinholeCa
     (H, W) bool, True where the point exists and is not seen by ``other``; False where
     ``camera`` sees no surface (no ground truth there, see :func:`nonocc_mask`).
     """
-    if sampling not in SAMPLE_MODES:
-        raise ValueError(f"sampling must be one of {list(SAMPLE_MODES)}, got {sampling!r}")
     P = np.asarray(position, dtype=np.float64)
     if P.shape != (camera.height, camera.width, 3):
         raise ValueError(f"position must be ({camera.height}, {camera.width}, 3) for camera {camera.id!r}, "
                          f"got {P.shape}")
-    D = np.asarray(depth_other, dtype=np.float64)
-    if D.shape != (other.height, other.width):
-        raise ValueError(f"depth_other must be ({other.height}, {other.width}) for camera {other.id!r}, "
-                         f"got {D.shape}")
     X = P.reshape(-1, 3)
     has = np.isfinite(X).all(axis=1)
     out = np.zeros(len(X), dtype=bool)
-    Xs = X[has]
-    z = other.world_to_camera(Xs)[:, 2]  # X's own depth in `other`
-    with np.errstate(divide="ignore", invalid="ignore"):
-        uv = other.project(Xs)
-    u, v = uv[:, 0], uv[:, 1]
-    inside = (z > 0) & (u >= -0.5) & (u <= other.width - 0.5) & (v >= -0.5) & (v <= other.height - 0.5)
-    hidden = np.ones(len(Xs), dtype=bool)
-    if sampling == "nearest":
-        sampled = sample_image(D, u[inside], v[inside], "nearest")
-    else:
-        sampled = sample_depth(D, u[inside], v[inside], jump)
-    with np.errstate(invalid="ignore"):
-        hidden[inside] = sampled < z[inside] * (1 - tol)
-    out[np.flatnonzero(has)] = hidden
+    # hidden = not seen by `other` under the "nothing in front of it" test (generator.truth.visibility)
+    out[has] = ~seen_by(other, X[has], depth_other, tolerance=tol, sampling=sampling, jump=jump, test="not_hidden")
     return out.reshape(camera.height, camera.width)
 
 
