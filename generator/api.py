@@ -34,7 +34,7 @@ from generator.errors import UserError, did_you_mean
 from generator.evaluate.results import Evaluation
 from generator.evaluate.settings import Reconstruction, Settings
 from generator.export import ExportOptions
-from generator.pipeline import DEFAULT_SCENE, Interrupted, Overrides, Plan, make_plan, render_dataset
+from generator.pipeline import Interrupted, Overrides, Plan, make_plan, render_dataset
 from generator.scene.config import Scene, scene_from_data
 from generator.scene.config import load_scene as load_scene_file
 
@@ -111,12 +111,8 @@ def validate(source: SceneSource, base_dir: str | os.PathLike | None = None, *, 
     """Load a scene and check everything a render would need short of rendering: the geometry
     builds, the acquisition expands, every pattern in use loads. Returns the Scene."""
     if source is None or isinstance(source, (str, os.PathLike)):
-        return pipeline.validate(source if source is not None else DEFAULT_SCENE)
-    scene, scene_file = _pipeline_scene(source, base_dir, name)
-    checked = make_plan(scene, scene_file=scene_file)  # geometry, acquisition, the patterns of the shots
-    for p in scene.projectors:
-        checked.patterns.sequence(p.id, p.pattern)  # a projector's own pattern too
-    return scene
+        return pipeline.validate(source)
+    return pipeline.validate(*_pipeline_scene(source, base_dir, name))
 
 
 def summary(scene: Scene) -> str:
@@ -197,7 +193,7 @@ def mitsuba_scene(scene: SceneSource, camera_id: str, *, shot: str | None = None
     (``render.pack_channels``) shows its own frame alone, so it matches only up to noise.
     Rectified cameras have no sensor: their images are resampled from the original camera's.
     """
-    from generator.pipeline.mitsuba_scenes import MitsubaScenes
+    from generator.pipeline.mitsuba_scenes import MitsubaScenes, rendered_camera
     from generator.render import backend
     from generator.render.scene import load_sensor
 
@@ -206,7 +202,7 @@ def mitsuba_scene(scene: SceneSource, camera_id: str, *, shot: str | None = None
     mi, dr, _ = backend.mitsuba(variant)
     mi_scene = MitsubaScenes(the_plan, mi, dr).get((the_shot,))
     settings = the_plan.scene.render
-    sensor = load_sensor(mi, dr, _rendered_camera(the_plan, camera_id), settings.spp, settings.sampler)
+    sensor = load_sensor(mi, dr, rendered_camera(the_plan, camera_id), settings.spp, settings.sampler)
     return mi_scene, sensor
 
 
@@ -225,19 +221,6 @@ def _shot_of(the_plan: Plan, camera_id: str, shot_id: str | None):
             return s
     raise UserError(f"camera {camera_id!r} has no shot {shot_id!r}{did_you_mean(shot_id, [s.id for s in shots])}",
                     path="shot")
-
-
-def _rendered_camera(the_plan: Plan, camera_id: str):
-    """The pinhole camera Mitsuba renders for ``camera_id``: the camera itself, or for a camera
-    with lens distortion the oversampled pinhole covering its frame (generator.cameras.distortion)."""
-    from generator.cameras.distortion import oversampled_camera
-
-    cam = the_plan.cameras[camera_id]
-    if cam.distortion is None:
-        return cam
-    factor = the_plan.sensors[camera_id].oversample
-    K_over, (width, height) = oversampled_camera(cam.K, cam.width, cam.height, cam.distortion, factor)
-    return replace(cam, width=width, height=height, K=K_over, distortion=None)
 
 
 # --------------------------------------------------------------------------------------------

@@ -67,16 +67,6 @@ class Shot:
         """What the Mitsuba scene depends on: the lights on, the projector on, the objects in view."""
         return (self.lights, self.projector, self.objects)
 
-    def manifest_entry(self, focus_distance: float | None = None) -> dict:
-        projector = None
-        if self.projector is not None and self.frame is not None:
-            f = self.frame
-            projector = {**dict(f.info), "id": self.projector, "pattern": f.name, "frame": f.id, "index": f.index,
-                         "bit": f.bit, "axis": f.axis, "inverse": f.inverse, "kind": f.kind}
-        return {"id": self.id, "camera": self.camera, "block": self.block, "lights": list(self.lights),
-                "projector": projector, "focus_distance": focus_distance,
-                "images": {"exr": f"images/{self.id}.exr", "png": f"images/{self.id}.png"}}
-
 
 _SAFE_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,199}$")
 

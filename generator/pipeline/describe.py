@@ -10,7 +10,7 @@ from generator.dataset.manifest import MANIFEST_FILE
 from generator.pipeline.jobs import JOB_KINDS
 from generator.pipeline.overrides import Overrides
 from generator.pipeline.pattern_cache import PatternCache
-from generator.pipeline.plan import DEFAULT_SCENE, SceneInput, expand_scene
+from generator.pipeline.plan import DEFAULT_SCENE, SceneInput, expand_scene, load
 from generator.pipeline.planner import make_plan
 from generator.scene import config as cfg
 from generator.scene.geometry import scene_geometry
@@ -35,11 +35,13 @@ def plan_table(scene: SceneInput = None, overrides: Overrides = Overrides(), out
     return "\n".join(lines) + "\n"
 
 
-def validate(scene_file: str | Path) -> cfg.Scene:
-    """Load, validate and build the geometry of a scene (no rendering); return the model."""
-    scene = cfg.load_scene(scene_file)
+def validate(scene: SceneInput, scene_file: str | Path | None = None) -> cfg.Scene:
+    """Load (a path, None for the default scene, or a loaded Scene), validate and build the
+    geometry of a scene, expand its acquisition and load every pattern it uses (no rendering);
+    return the model. ``scene_file`` names a loaded Scene in errors."""
+    scene, scene_file = load(scene, scene_file)
     scene_geometry(scene, scene_file)
-    patterns = PatternCache(scene, Path(scene_file))
+    patterns = PatternCache(scene, scene_file if scene_file is not None else DEFAULT_SCENE)
     expand_scene(scene, scene_file, patterns)  # the patterns in use exist, shot ids are safe
     for p in scene.projectors:
         patterns.sequence(p.id, p.pattern)  # a projector's own pattern too

@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from generator.cameras.camera import PinholeCamera
 from generator.pipeline.pattern_cache import mono
 from generator.pipeline.plan import Plan
 from generator.truth.layers import truth_outputs
@@ -60,32 +61,43 @@ class MitsubaScenes:
         return self.scenes[condition]
 
 
+def rendered_camera(plan: Plan, camera_id: str) -> PinholeCamera:
+    """The pinhole camera Mitsuba renders for ``camera_id``: the camera itself, or for a camera
+    with lens distortion the oversampled pinhole covering its whole distorted frame
+    (generator.cameras.distortion.oversampled_camera, ``sensor.oversample`` times finer)."""
+    from generator.cameras.distortion import oversampled_camera
+
+    cam = plan.cameras[camera_id]
+    if cam.distortion is None:
+        return cam
+    K_over, (w, h) = oversampled_camera(cam.K, cam.width, cam.height, cam.distortion,
+                                        plan.sensors[camera_id].oversample)
+    return replace(cam, width=w, height=h, K=K_over, distortion=None)
+
+
 def render_unit(plan: Plan, scenes: MitsubaScenes, unit) -> np.ndarray:
     """(H, W, 3) float32 linear radiance of one render unit.
 
     A camera with lens distortion is rendered as an oversampled pinhole image covering the whole
-    distorted frame, then resampled exactly into the distorted pixels (area average of
-    oversample² sub-positions per pixel, each undistorted exactly: generator.cameras.distortion).
+    distorted frame (:func:`rendered_camera`), then resampled exactly into the distorted pixels
+    (area average of oversample² sub-positions per pixel, each undistorted exactly:
+    generator.cameras.distortion).
     """
-    from generator.cameras.distortion import distorted_sample_positions, oversampled_camera, resample_to_distorted
+    from generator.cameras.distortion import distorted_sample_positions, resample_to_distorted
     from generator.render.image import render_image
     from generator.render.scene import load_sensor
 
     first = unit[0]
     s = plan.scene.render
-    cam = plan.cameras[first.camera]
-    if cam.distortion is None:
-        sensor = load_sensor(scenes.mi, scenes.dr, cam, s.spp, s.sampler)
-        return render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
-    factor = plan.sensors[cam.id].oversample
-    K_over, (w, h) = oversampled_camera(cam.K, cam.width, cam.height, cam.distortion, factor)
-    pinhole = replace(cam, width=w, height=h, K=K_over, distortion=None)
+    cam, pinhole = plan.cameras[first.camera], rendered_camera(plan, first.camera)
     sensor = load_sensor(scenes.mi, scenes.dr, pinhole, s.spp, s.sampler)
-    over = render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
-    size = (cam.width, cam.height)
+    image = render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
+    if cam.distortion is None:
+        return image
+    factor, size = plan.sensors[cam.id].oversample, (cam.width, cam.height)
     if cam.id not in scenes.positions:
-        scenes.positions[cam.id] = distorted_sample_positions(K_over, cam.K, cam.distortion, size, factor)
-    return resample_to_distorted(over, K_over, cam.K, cam.distortion, size, factor,
+        scenes.positions[cam.id] = distorted_sample_positions(pinhole.K, cam.K, cam.distortion, size, factor)
+    return resample_to_distorted(image, pinhole.K, cam.K, cam.distortion, size, factor,
                                  positions=scenes.positions[cam.id]).astype(np.float32)
 
 
