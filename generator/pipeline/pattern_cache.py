@@ -9,6 +9,7 @@ import numpy as np
 from generator.cameras.acquisition import Frame, Shot
 from generator.errors import UserError
 from generator.scene import config as cfg
+from generator.scene.patterns import load_pattern
 
 
 def _plain(value):
@@ -28,6 +29,22 @@ def mono(image: np.ndarray) -> np.ndarray:
     return image if image.ndim == 2 else image[..., 0]
 
 
+def _where(scene: cfg.Scene, i: int, pattern: str) -> str:
+    """The key path of the first place that names ``pattern`` for projector ``i``."""
+    pid = scene.projectors[i].id
+    if scene.projectors[i].pattern == pattern:
+        return f"projectors[{i}].pattern"
+    groups = [(f"shots[{j}]", g) for j, g in enumerate(scene.shots or ())]
+    groups += [(f"acquisition[{b}].shots[{j}]", g) for b, block in enumerate(scene.acquisition)
+               for j, g in enumerate(block.shots or ())]
+    for where, g in groups:
+        if g.projector == pid and g.pattern == pattern:
+            return f"{where}.pattern"
+        if g.projector == pid and pattern in (g.patterns or ()):
+            return f"{where}.patterns[{g.patterns.index(pattern)}]"
+    return f"projectors[{i}].pattern"
+
+
 class PatternCache:
     """Loads each (projector, pattern) once; maps its frames to acquisition Frames.
 
@@ -43,8 +60,6 @@ class PatternCache:
 
     def sequence(self, pid: str, pattern: str):
         """The PatternSequence of projector ``pid`` showing ``pattern`` (loaded at its resolution)."""
-        from generator.scene.patterns import load_pattern
-
         key = (pid, pattern)
         if key not in self.sequences:
             intr = next(p for p in self.scene.projectors if p.id == pid).intrinsics
@@ -54,7 +69,7 @@ class PatternCache:
                                                    base_dir=self.base_dir)
             except UserError as exc:
                 raise UserError(exc.message, file=exc.file or self.scene_file,
-                                path=exc.path or f"projectors[{i}].pattern") from None
+                                path=exc.path or _where(self.scene, i, pattern)) from None
         return self.sequences[key]
 
     def frames(self, pid: str, pattern: str) -> list[Frame]:

@@ -12,6 +12,7 @@ from typing import Literal
 from generator.scene.fields import Vec2, Vec3, check_id, check_nonzero, check_positive, check_resolution
 from generator.scene.intrinsics import Intrinsics
 from generator.scene.optics import Pose
+from generator.scene.patterns.load import check_pattern_reference
 from generator.scene.sensor import IDEAL_SENSOR, SensorConfig
 
 
@@ -46,6 +47,10 @@ class ShotConfig:
             fail("patterns", "expected at least one pattern name")
         if self.cameras is not None and not self.cameras:
             fail("cameras", "expected at least one camera id (leave cameras out for every camera)")
+        if self.pattern is not None:
+            check_pattern_reference(fail, "pattern", self.pattern)
+        for i, pattern in enumerate(self.patterns or ()):
+            check_pattern_reference(fail, f"patterns[{i}]", pattern)
 
 
 

@@ -71,3 +71,36 @@ def check_resolution(fail, resolution: tuple[int, int]) -> None:
     """(width, height) of a sensor, pixels."""
     if any(not 1 <= r <= 65536 for r in resolution):
         fail("resolution", f"expected [width, height] in pixels, got {list(resolution)}")
+
+
+# File-system limits a file reference must keep (POSIX NAME_MAX and PATH_MAX on Linux).
+MAX_NAME_BYTES = 255
+MAX_PATH_BYTES = 4096
+
+
+def file_reference_problem(text: str, lookup_suffix: str = "") -> str | None:
+    """What makes ``text`` unusable as a file name, or None.
+
+    A NUL cannot be in a file name, and the file system refuses a name component over 255
+    bytes or a path over 4096 (``OSError: File name too long``). ``lookup_suffix``: what a
+    lookup appends (a pattern NAME is looked up as ``NAME.yaml``), counted in the limits.
+    """
+    if "\x00" in text:
+        return "must not contain a NUL character"
+    encoded = text.encode("utf-8", "surrogatepass")
+    extra = len(lookup_suffix.encode())
+    if len(encoded) + extra > MAX_PATH_BYTES:
+        return f"is too long for the file system: {len(encoded)} bytes, at most {MAX_PATH_BYTES - extra}"
+    longest = max(encoded.replace(b"\\", b"/").split(b"/"), key=len)
+    if len(longest) + extra > MAX_NAME_BYTES:
+        start = longest[:20].decode("utf-8", "ignore")
+        return (f"is too long for the file system: a name of {len(longest)} bytes ({start!r}...), "
+                f"at most {MAX_NAME_BYTES - extra}" + (f" (it is looked up as NAME{lookup_suffix})" if extra else ""))
+    return None
+
+
+def check_file_reference(fail, key: str, text: str) -> None:
+    """A file name the file system can open (see :func:`file_reference_problem`)."""
+    problem = file_reference_problem(text)
+    if problem is not None:
+        fail(key, f"a file name {problem}")

@@ -97,6 +97,7 @@ class Scene:
                    for i, shot in enumerate(block.shots or ())]
         for where, shot in groups:
             _check_shot_references(fail, where, shot, self)
+        _check_one_ambient(fail, groups, self)
         for b, block in enumerate(self.acquisition):
             check = _BLOCK_REFERENCE_CHECKS.get(type(block))
             if check is not None:
@@ -118,6 +119,26 @@ def _check_shot_references(fail, where: str, shot: ShotConfig, scene: Scene) -> 
     for j, cid in enumerate(shot.cameras or ()):
         if cid not in cameras:
             fail(f"{where}.cameras[{j}]", f"no camera {cid!r}{did_you_mean(cid, cameras)}")
+
+
+def _check_one_ambient(fail, groups: list[tuple[str, ShotConfig]], scene: Scene) -> None:
+    """At most one ambient light is on in any shot: Mitsuba takes one environment emitter per scene."""
+    ambient = [light.id for light in scene.lights if isinstance(light, AmbientLight)]
+    if len(ambient) < 2:
+        return
+    # Where every light is on: the scene's cameras without shots, a block without shots.
+    everything = [("shots", None)] if scene.cameras and scene.shots is None else []
+    everything += [(f"acquisition[{b}].shots", None) for b, block in enumerate(scene.acquisition)
+                   if block.shots is None and not isinstance(block, PhotometricBlock)]
+    places = [(f"{where}.lights", shot.lights) for where, shot in groups]
+    places += [(f"acquisition[{b}].ambient", block.ambient) for b, block in enumerate(scene.acquisition)
+               if isinstance(block, PhotometricBlock)]
+    for where, lights in everything + places:
+        on = [lid for lid in ambient if lights is None or lid in lights]
+        if len(on) > 1:
+            fail(where, f"ambient lights {on} would be on together, and a render takes one ambient light: "
+                 "name each shot's lights (lights: [...]) with one ambient light, or merge them into one "
+                 "(radiances add)")
 
 
 def _point_lights(scene: Scene) -> set[str]:

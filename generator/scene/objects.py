@@ -17,6 +17,7 @@ from generator.scene.fields import (
     Color,
     Vec2,
     Vec3,
+    check_file_reference,
     check_id,
     check_nonzero,
     check_positive,
@@ -228,6 +229,7 @@ class MeshFile(_Placed):
         scales = self.scale if isinstance(self.scale, tuple) else (self.scale,)
         if any(s == 0 for s in scales):
             fail("scale", f"must be non-zero, got {self.scale}")
+        check_file_reference(fail, "file", self.file)
         if Path(self.file).suffix.lower() not in SUPPORTED_MESH_SUFFIXES:
             fail("file", f"expected an .obj, .ply or .stl file, got {self.file!r}")
 

@@ -15,6 +15,7 @@ import numpy as np
 from generator.geometry3d import WORLD_UP, look_at
 from generator.scene.fields import Mat3, Mat4, Vec3, check_id, check_positive, check_rotation
 from generator.scene.intrinsics import Intrinsics
+from generator.scene.patterns.load import check_pattern_reference
 from generator.scene.sensor import IDEAL_SENSOR, SensorConfig
 
 
@@ -154,3 +155,4 @@ class ProjectorConfig:
             fail("fill_factor", f"must be within (0, 1], got {self.fill_factor}")
         if not self.pattern:
             fail("pattern", "expected a pattern name or an image path, got an empty string")
+        check_pattern_reference(fail, "pattern", self.pattern)

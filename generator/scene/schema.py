@@ -70,12 +70,16 @@ def _type_name(tp: Any) -> str:
     if origin is tuple:
         args = get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
-            return f"a list of {_type_name(args[0]).removeprefix('a ').removeprefix('an ')}s"
+            item = _type_name(args[0])
+            if item in ("a number", "an integer", "a string", "a mapping"):
+                return f"a list of {item.removeprefix('a ').removeprefix('an ')}s"
+            return f"a list, each item {item}"
         if all(a is float for a in args):
             return f"a list of {len(args)} numbers"
         return f"a list of {len(args)} items"
     if origin in (Union, types.UnionType):
-        return " or ".join(_type_name(a) for a in get_args(tp) if a is not type(None))
+        names = dict.fromkeys(_type_name(a) for a in get_args(tp) if a is not type(None))  # once each, in order
+        return " or ".join(names)
     if dataclasses.is_dataclass(tp):
         return "a mapping"
     return str(tp)
@@ -104,7 +108,11 @@ def parse(tp: Any, value: Any, path: str = "") -> Any:
         raise UserError(f"expected an integer, got {_describe(value)}", path=path)
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            number = float(value)
+            try:
+                number = float(value)
+            except OverflowError:  # an integer beyond ±1.8e308 (YAML ints have no size limit)
+                raise UserError(f"expected a finite number, got an integer of {len(str(abs(value)))} digits",
+                                path=path) from None
             if not math.isfinite(number):
                 raise UserError(f"expected a finite number, got {value}", path=path)
             return number
@@ -192,7 +200,8 @@ def parse_dataclass(cls: type, value: Any, path: str = "") -> Any:
         if key not in fields:
             hint = did_you_mean(key, fields)
             allowed = ", ".join(fields)
-            raise UserError(f"unknown key '{key}'{hint}; allowed keys: {allowed}", path=path)
+            shown = _describe(key) if isinstance(key, str) else repr(key)  # repr: a newline stays on the line
+            raise UserError(f"unknown key {shown}{hint}; allowed keys: {allowed}", path=path)
     kwargs = {}
     for name, f in fields.items():
         if name in value:

@@ -6,6 +6,7 @@ writing gives the block style of the shipped scene files.
 
 from __future__ import annotations
 
+from collections.abc import Hashable
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,10 @@ def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: b
         if key_node.tag == "tag:yaml.org,2002:merge":
             continue  # `<<: *anchor` merges keys in; the mapping's own keys may override them
         key = loader.construct_object(key_node, deep=deep)
+        if not isinstance(key, Hashable):  # `? [a, b]: ...` (a YAML complex key)
+            mark = key_node.start_mark
+            raise UserError(f"line {mark.line + 1}: a key must be a name or a number, got a "
+                            f"{'list' if isinstance(key, list) else 'mapping'}")
         if key in own:
             mark = key_node.start_mark
             raise UserError(f"line {mark.line + 1}: duplicate key {key!r}")
@@ -51,10 +56,17 @@ def read_yaml(path: str | Path) -> Any:
         return yaml.load(text, Loader=_UniqueKeyLoader)
     except UserError as exc:
         raise UserError(exc.message, file=str(path)) from None
+    except RecursionError:  # [[[[...]]]] thousands deep: PyYAML's parser recurses per level
+        raise UserError("the YAML nests too deeply to read", file=str(path)) from None
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow (NUL, most controls)
+        line = text.count("\n", 0, exc.position) + 1
+        column = exc.position - (text.rfind("\n", 0, exc.position) + 1) + 1
+        raise UserError(f"line {line}, column {column}: YAML syntax error: unacceptable character "
+                        f"#x{exc.character:04x}: {exc.reason}", file=str(path)) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
+        problem = " ".join((getattr(exc, "problem", None) or str(exc)).split())  # one line
         raise UserError(f"{where}YAML syntax error: {problem}", file=str(path)) from None
 
 

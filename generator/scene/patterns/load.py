@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 
 from generator.errors import UserError, did_you_mean
+from generator.io import read_exr, read_png, sha256_file
+from generator.scene.fields import file_reference_problem
 from generator.scene.patterns.base import check_resolution
 from generator.scene.patterns.frames import Frame, PatternSequence
 from generator.scene.patterns.registry import GENERATORS, generate
@@ -30,6 +32,27 @@ def is_file_reference(text: str) -> bool:
     rather than a NAME looked up among the recipes."""
     suffix = Path(text).suffix.lower()
     return suffix in IMAGE_SUFFIXES or suffix in RECIPE_SUFFIXES or "/" in text or "\\" in text
+
+
+def pattern_reference_problem(text: str) -> str | None:
+    """What makes ``text`` unusable as a pattern NAME or file (a NUL, a name or path longer
+    than the file system takes), or None. A NAME counts the ``.yaml`` it is looked up with."""
+    return file_reference_problem(text, "" if is_file_reference(text) else RECIPE_SUFFIXES[0])
+
+
+def check_pattern_reference(fail, key: str, text: str) -> None:
+    """For a scene model ``_check``: ``text`` can name a pattern (see :func:`pattern_reference_problem`)."""
+    problem = pattern_reference_problem(text)
+    if problem is not None:
+        fail(key, f"a pattern name or file {problem}")
+
+
+def _is_file(path: Path) -> bool:
+    """``path.is_file()``, False where the file system refuses the path (too long, say)."""
+    try:
+        return path.is_file()
+    except OSError:
+        return False
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -73,8 +96,6 @@ def load_recipe(path: str | Path, resolution: tuple[int, int] | None = None) -> 
 
 def _read_png(path: Path) -> np.ndarray:
     """8-bit / 255, 16-bit / 65535; grey, RGB, or RGBA with an opaque alpha (dropped)."""
-    from generator.io import read_png
-
     raw = read_png(path)
     scale = {np.dtype(np.uint8): 255.0, np.dtype(np.uint16): 65535.0}.get(raw.dtype)
     if scale is None:
@@ -89,8 +110,6 @@ def _read_png(path: Path) -> np.ndarray:
 
 def _read_exr(path: Path) -> np.ndarray:
     """Channels R, G, B (colour), or a single channel (Y or any one name)."""
-    from generator.io import read_exr
-
     channels = read_exr(path)
     if all(c in channels for c in "RGB"):
         return np.stack([channels[c] for c in "RGB"], axis=-1).astype(np.float32)
@@ -115,14 +134,14 @@ def read_image(path: str | Path) -> np.ndarray:
     must already lie in [0, 1].
     """
     path = Path(path)
-    if not path.is_file():
+    if not _is_file(path):
         raise UserError("no such image file", file=str(path))
     reader = _IMAGE_READERS.get(path.suffix.lower())
     if reader is None:
         raise UserError(f"expected a .png or .exr image, got {path.suffix or 'no suffix'}", file=str(path))
     try:
         img = reader(path)
-    except OSError as exc:
+    except (OSError, RuntimeError, ValueError) as exc:  # RuntimeError: OpenEXR's "Unable to open ..."
         raise UserError(f"cannot read image: {exc}", file=str(path)) from None
     if img.ndim == 3 and img.shape[2] not in (1, 3):
         raise UserError(f"expected 1 or 3 channels, got {img.shape[2]}", file=str(path))
@@ -148,7 +167,6 @@ def load_image_pattern(path: str | Path, resolution: tuple[int, int] | None = No
     if resolution is not None and tuple(resolution) != size:
         raise UserError(f"the image is {size[0]}×{size[1]} px but the projector has {resolution[0]}×{resolution[1]}; "
                         f"resize the image or set the projector's resolution", file=str(path))
-    from generator.io import sha256_file
 
     name = path.stem
     frame = Frame(name=name, index=0, id_suffix=name, kind="texture", info={}, make=lambda: img)
@@ -198,6 +216,9 @@ def load_pattern(name_or_path: str | Path, resolution: tuple[int, int] | None = 
     text = str(name_or_path)
     if not text:
         raise UserError("expected a pattern name or an image path, got an empty string")
+    problem = pattern_reference_problem(text)
+    if problem is not None:
+        raise UserError(f"a pattern name or file {problem}")
     if resolution is not None:
         resolution = check_resolution(resolution, path="resolution")
     path = Path(text)
@@ -208,17 +229,18 @@ def load_pattern(name_or_path: str | Path, resolution: tuple[int, int] | None = 
         if suffix in IMAGE_SUFFIXES:
             return load_image_pattern(path, resolution)
         if suffix in RECIPE_SUFFIXES:
-            if not path.is_file():
+            if not _is_file(path):
                 raise UserError("no such recipe file", file=str(path))
             return load_recipe(path, resolution)
         raise UserError(f"expected a pattern name, a .yaml recipe or a .png/.exr image, got {text!r}")
     folder = Path(search_dir) if search_dir is not None else PATTERNS_DIR
     for suffix in (*RECIPE_SUFFIXES, *IMAGE_SUFFIXES):
         candidate = folder / f"{text}{suffix}"
-        if candidate.is_file():
+        if _is_file(candidate):
             if suffix in RECIPE_SUFFIXES:
                 return load_recipe(candidate, resolution)
             return load_image_pattern(candidate, resolution)
     known = list_patterns(folder)
-    raise UserError(f"unknown pattern {text!r}{did_you_mean(text, known)}; patterns in {folder}: "
+    shown = text if len(text) <= 60 else text[:57] + "..."
+    raise UserError(f"unknown pattern {shown!r}{did_you_mean(text, known)}; patterns in {folder}: "
                     f"{', '.join(known) if known else 'none'}")
