@@ -14,6 +14,7 @@ import pytest
 import trimesh
 import yaml
 
+from generator import io
 from generator.dataset import reader as dataset
 from generator.errors import UserError
 
@@ -209,6 +210,9 @@ def test_colmap_opencv_model_with_distortion(ds, tmp_path):
     coeffs = [0.05, -0.01, 0.001, -0.0005]
     info["distortion"] = {"model": "opencv", "coefficients": coeffs}
     path.write_text(json.dumps(info))
+    manifest = json.loads((copy / "manifest.json").read_text())  # a changed file needs its new sha256
+    manifest["files"]["cameras/robot_01.json"] = io.sha256_file(path)
+    io.write_json(copy / "manifest.json", manifest)
     out = export(copy, "colmap", ExportOptions(shot_filter="speckle"))
     cams, images, _ = _read_colmap(out / "sparse" / "0")
     img = next(i for i in images.values() if i["name"].startswith("robot_01"))

@@ -7,7 +7,12 @@ import logging
 import sys
 
 from generator import __version__
+from generator.cli import evaluate as evaluate_cli
+from generator.cli import export as export_cli
+from generator.cli import patterns as patterns_cli
+from generator.cli import report as report_cli
 from generator.errors import UserError
+from generator.scene.intrinsics import CAMERA_PRESETS
 
 EXIT_USER_ERROR = 2
 
@@ -53,10 +58,6 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("dataset", help="dataset folder")
 
     sub.add_parser("presets", help="list the named camera presets")
-    from generator.cli import evaluate as evaluate_cli
-    from generator.cli import export as export_cli
-    from generator.cli import patterns as patterns_cli
-    from generator.cli import report as report_cli
 
     export_cli.add_parser(sub)
     patterns_cli.add_parser(sub)
@@ -66,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_render(args) -> int:
-    from generator import api
+    from generator import api  # lazy: the API imports the whole pipeline (~1 s); --help and presets don't
 
     try:
         ds = api.render(args.scene, args.out, variant=args.variant, spp=args.spp, seed=args.seed,
@@ -85,7 +86,7 @@ def _cmd_render(args) -> int:
 
 
 def _cmd_plan(args) -> int:
-    from generator import api
+    from generator import api  # lazy: as in _cmd_render
 
     sys.stdout.write(api.plan_table(args.scene, args.out, spp=args.spp, seed=args.seed,
                                     resolution_scale=args.resolution_scale))
@@ -93,7 +94,7 @@ def _cmd_plan(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from generator import api
+    from generator import api  # lazy: as in _cmd_render
 
     scene = api.validate(args.scene)
     sys.stdout.write(f"{args.scene}: valid — {api.summary(scene)}\n")
@@ -101,7 +102,7 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_info(args) -> int:
-    from generator import api
+    from generator import api  # lazy: as in _cmd_render
 
     ds = api.open_dataset(args.dataset)
     m = ds.manifest
@@ -113,7 +114,12 @@ def _cmd_info(args) -> int:
         f"status   {'complete' if m.complete else 'INCOMPLETE (run render again to resume)'}",
         f"cameras  {len(ds.cameras)}",
     ]
-    for cid, cam in ds.cameras.items():
+    for cid in ds.cameras:
+        try:
+            cam = ds.cameras[cid]
+        except UserError:  # missing or damaged: listed under files below
+            lines.append(f"  {cid}: {m.cameras[cid].file} cannot be read (see below)")
+            continue
         K = cam.K
         lines.append(f"  {cid}: {cam.width}×{cam.height} px, fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} "
                      f"cx {K[0, 2]:.2f} cy {K[1, 2]:.2f}, C {[round(c, 4) for c in cam.C.tolist()]}")
@@ -123,46 +129,27 @@ def _cmd_info(args) -> int:
     layers = sorted({name for t in m.truth.values() for name in t})
     lines.append(f"truth    {', '.join(layers)}")
     bad = ds.verify()
-    lines.append(f"files    {len(m.files)}, " + ("all sha256 match" if not bad else f"{len(bad)} differ: {bad[:5]}"))
+    gone = set(ds.missing())
+    lines.append(f"files    {len(m.files)}, " + ("all sha256 match" if not bad else f"{len(bad)} missing or damaged:"))
+    lines += [f"  {rel}: {'missing' if rel in gone else 'damaged (sha256 differs)'}" for rel in bad]
     sys.stdout.write("\n".join(lines) + "\n")
-    return 0 if not bad else 1
+    if not bad:
+        return 0
+    more = f" (and {len(bad) - 1} more files, listed above)" if len(bad) > 1 else ""
+    what = "missing" if bad[0] in gone else "damaged: its sha256 is not the one manifest.json records"
+    sys.stderr.write(f"error: {ds.file_error(bad[0], what + more)}\n")
+    return 1
 
 
 def _cmd_presets(args) -> int:
-    from generator.scene.intrinsics import CAMERA_PRESETS
-
     for name, p in CAMERA_PRESETS.items():
         sys.stdout.write(f"{name}: {p.width}×{p.height} px, fx {p.fx:.2f} fy {p.fy:.2f} cx {p.cx:.2f} cy {p.cy:.2f}\n")
     return 0
 
 
-def _cmd_patterns(args) -> int:
-    from generator.cli import patterns as patterns_cli
-
-    return patterns_cli.run(args)
-
-
-def _cmd_export(args) -> int:
-    from generator.cli import export as export_cli
-
-    return export_cli.run(args)
-
-
-def _cmd_report(args) -> int:
-    from generator.cli import report as report_cli
-
-    return report_cli.run(args)
-
-
-def _cmd_evaluate(args) -> int:
-    from generator.cli import evaluate as evaluate_cli
-
-    return evaluate_cli.run(args)
-
-
 COMMANDS = {"render": _cmd_render, "plan": _cmd_plan, "validate": _cmd_validate, "info": _cmd_info,
-            "presets": _cmd_presets, "patterns": _cmd_patterns, "evaluate": _cmd_evaluate, "report": _cmd_report,
-            "export": _cmd_export}
+            "presets": _cmd_presets, "patterns": patterns_cli.run, "evaluate": evaluate_cli.run,
+            "report": report_cli.run, "export": export_cli.run}
 
 
 def main(argv: list[str] | None = None) -> int:

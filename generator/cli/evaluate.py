@@ -130,7 +130,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _reconstruction(args):
-    from generator.evaluate.settings import Reconstruction
+    from generator.evaluate.settings import Reconstruction  # lazy: the evaluate package loads cv2 + scipy
 
     given = [k for k in INPUTS if getattr(args, k, None)]
     if len(given) != 1:
@@ -147,7 +147,7 @@ def _reconstruction(args):
 
 
 def _settings(args):
-    from generator.evaluate.settings import Settings
+    from generator.evaluate.settings import Settings  # lazy: as Reconstruction above
 
     for key in ("uniform_window", "reference_samples"):
         if getattr(args, key) < 1:
@@ -163,8 +163,8 @@ def _settings(args):
 
 def run(args) -> int:
     """Execute ``plasterbench evaluate``; returns the exit status (0)."""
-    from generator import api
-    from generator.evaluate.report import format_table
+    from generator import api  # lazy: generator.api imports the whole pipeline (~1 s); --help needs none of it
+    from generator.evaluate.report import format_table  # lazy: as Reconstruction above
 
     result = api.evaluate(args.dataset, args.camera, reconstruction=_reconstruction(args), settings=_settings(args),
                           out=args.out, name=args.name, pictures=not args.no_pictures)

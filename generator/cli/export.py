@@ -80,7 +80,7 @@ def run(args) -> int:
     """Execute ``plasterbench export``; returns the exit status (0)."""
     if not args.formats:
         raise UserError(f"give --format: {', '.join(EXPORTERS)} or all", path="--format")
-    from generator import api
+    from generator import api  # lazy: generator.api imports the whole pipeline (~1 s); --help needs none of it
 
     done = api.export_formats(args.dataset, args.formats, options=options_from_args(args))
     for fmt in EXPORTERS:

@@ -17,7 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from generator.errors import UserError
+from generator.io import write_exr, write_png
 from generator.numbers import format_number
+from generator.scene.patterns import describe, list_patterns, load_pattern
 
 _RESOLUTION = re.compile(r"^\s*(\d+)\s*[xX×]\s*(\d+)\s*$")
 
@@ -67,14 +69,10 @@ def _frame_key(text: str) -> int | str:
 
 
 def _load(args):
-    from generator.scene.patterns import load_pattern
-
     return load_pattern(args.name, parse_resolution(args.resolution), args.patterns_dir)
 
 
 def _write(path: Path, image: np.ndarray, bit_depth: int) -> None:
-    from generator.io import write_exr, write_png
-
     suffix = path.suffix.lower()
     if suffix == ".exr":
         if image.ndim == 3:
@@ -112,8 +110,6 @@ def _render(args) -> int:
 
 
 def _describe(args) -> int:
-    from generator.scene.patterns import describe
-
     seq = _load(args)
     frames = [seq[_frame_key(args.frame)]] if args.frame is not None else list(seq)
     width = max(len(f.id_suffix) for f in frames)
@@ -135,8 +131,6 @@ def _describe(args) -> int:
 
 
 def _list(args) -> int:
-    from generator.scene.patterns import list_patterns, load_pattern
-
     resolution = parse_resolution(args.resolution)
     names = list_patterns(args.patterns_dir, group=args.group)
     if not names:

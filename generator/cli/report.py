@@ -26,7 +26,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     """Execute ``plasterbench report DIR``; returns the exit status (0)."""
-    from generator import api
+    from generator import api  # lazy: generator.api imports the whole pipeline (~1 s); --help needs none of it
 
     index = api.write_report(args.dataset, force=args.force)
     sys.stdout.write(f"report written to {index}\n")

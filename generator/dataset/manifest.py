@@ -23,6 +23,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from generator.errors import UserError, did_you_mean
+from generator.scene import config as cfg
+from generator.scene.config import scene_to_data
+from generator.scene.schema import parse
 
 SCHEMA = 1
 MANIFEST_FILE = "manifest.json"
@@ -378,15 +381,10 @@ class JobEntry:
 def light_data(light) -> dict:
     """A manifest light (generator.scene.config.PointLight or AmbientLight) as the plain data
     ``lights[id]`` holds: id, type and position + intensity or radiance + visible."""
-    from generator.scene.config import scene_to_data
-
     return scene_to_data(light)
 
 
 def _read_light(at: _At):
-    from generator.scene import config as cfg
-    from generator.scene.schema import parse
-
     try:
         return parse(cfg.Light, at.value, at.path)
     except UserError as exc:

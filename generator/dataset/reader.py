@@ -8,12 +8,22 @@ Tools read the typed manifest (generator.dataset.manifest) instead of parsing fi
     rgb = ds.image("cam0")                   # (H, W, 3) float32 linear radiance
     ds.manifest.shot("cam0").images.png      # the typed manifest; ds.manifest.to_json(): plain data
     scene = ds.scene()                       # the resolved scene, generator.scene.config.Scene
+
+Every accessor that reads a file (cameras, images, truth, the resolved scene, :meth:`Dataset.read_json`)
+goes through :meth:`Dataset.file`, the one check of a dataset file: it exists, and its sha256 is
+the one ``manifest.json`` records (hashed once per Dataset while the file is unchanged). A
+missing, damaged or undecodable file is a UserError naming ``DIR/relative/path``, what is wrong
+and how to repair it (render again: the render resumes, redoing the jobs whose files are missing
+or damaged) — never a decoder's exception.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import stat
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
@@ -21,17 +31,65 @@ from generator import io
 from generator.cameras.camera import PinholeCamera
 from generator.dataset.manifest import MANIFEST_FILE, Manifest, ShotEntry
 from generator.errors import UserError, did_you_mean
+from generator.scene.config import load_scene, read_yaml
 
 _VECTOR_LAYERS = ("normal_camera", "normal_world", "position")
+# What a decoder may raise on a file that is not what it should be (OpenEXR: RuntimeError,
+# OpenCV: OSError from io.read_png, JSON: ValueError, a camera file without a key: KeyError).
+_DECODE_ERRORS = (OSError, RuntimeError, ValueError, KeyError, TypeError, IndexError, AttributeError)
+
+T = TypeVar("T")
+
+
+def repair_hint(root: Path) -> str:
+    """How to repair a dataset whose files are missing or damaged: render it again."""
+    return (f"render it again to repair it (plasterbench render SCENE --out {root} resumes: it redoes only the "
+            "jobs whose files are missing or damaged)")
+
+
+def _read_camera(path: Path) -> PinholeCamera:
+    return PinholeCamera.from_json(io.read_json(path))
+
+
+class _Cameras(Mapping):
+    """``Dataset.cameras``: camera id → PinholeCamera, each file read (and checked) on first use;
+    the ids, ``len`` and ``in`` come from the manifest without reading a file."""
+
+    def __init__(self, ds: Dataset):
+        self._ds = ds
+        self._read: dict[str, PinholeCamera] = {}
+
+    def __getitem__(self, camera_id: str) -> PinholeCamera:
+        if camera_id not in self._read:
+            entry = self._ds.manifest.cameras[camera_id]  # KeyError for an unknown id, as a dict
+            self._read[camera_id] = self._ds.read(entry.file, _read_camera, "a camera file (cameras/<id>.json)")
+        return self._read[camera_id]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._ds.manifest.cameras)
+
+    def __len__(self) -> int:
+        return len(self._ds.manifest.cameras)
+
+    def __contains__(self, camera_id: object) -> bool:
+        return camera_id in self._ds.manifest.cameras
+
+    def __repr__(self) -> str:
+        return f"<cameras {', '.join(self)}>"
 
 
 @dataclass(frozen=True, eq=False)
 class Dataset:
-    """A dataset folder, its typed manifest and its cameras."""
+    """A dataset folder, its typed manifest and its cameras (read on first use)."""
 
     root: Path
     manifest: Manifest
-    cameras: dict[str, PinholeCamera]
+    cameras: Mapping[str, PinholeCamera] = field(init=False, repr=False)
+    # relative path → (size, mtime) of the files whose sha256 has been checked
+    _checked: dict[str, tuple[int, int]] = field(init=False, repr=False, default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "cameras", _Cameras(self))
 
     @property
     def shots(self) -> tuple[ShotEntry, ...]:
@@ -44,16 +102,87 @@ class Dataset:
         except UserError as exc:
             raise UserError(exc.message, file=str(self.root)) from None
 
+    # -- the one check of a file ---------------------------------------------------------------
+    def file_error(self, rel: str, what: str) -> UserError:
+        """The UserError of dataset file ``rel``: ``DIR/rel: what; how to repair``."""
+        if self.manifest.complete or rel in self.manifest.files:
+            hint = repair_hint(self.root)
+        else:
+            hint = (f"the dataset is incomplete (its render was interrupted or is still running): render it again "
+                    f"to finish it (plasterbench render SCENE --out {self.root} resumes)")
+        return UserError(f"{what}; {hint}", file=str(self.root / rel))
+
+    def file(self, rel: str) -> Path:
+        """The path of the dataset's file ``rel`` (relative to the folder), checked: UserError naming
+        ``DIR/rel`` if it is missing, not a file, or its sha256 is not the one the manifest records."""
+        path = self.root / rel
+        try:
+            st = path.stat()
+        except FileNotFoundError:
+            raise self.file_error(rel, "missing" if rel in self.manifest.files or self.manifest.complete
+                               else "not written yet") from None
+        except OSError as exc:
+            raise self.file_error(rel, f"cannot be read ({exc.strerror or exc})") from None
+        if not stat.S_ISREG(st.st_mode):
+            raise self.file_error(rel, "not a file")
+        digest = self.manifest.files.get(rel)
+        key = (st.st_size, st.st_mtime_ns)
+        if digest is not None and self._checked.get(rel) != key:
+            try:
+                actual = io.sha256_file(path)
+            except OSError as exc:
+                raise self.file_error(rel, f"cannot be read ({exc.strerror or exc})") from None
+            if actual != digest:
+                raise self.file_error(rel, f"damaged: its sha256 is not the one {MANIFEST_FILE} records "
+                                   f"({st.st_size} bytes, sha256 {actual[:12]}…, expected {digest[:12]}…)")
+            self._checked[rel] = key
+        return path
+
+    def read(self, rel: str, decode: Callable[[Path], T], what: str) -> T:
+        """``decode(path)`` of the checked file ``rel`` (:meth:`file`); a decoder's failure is a
+        UserError naming ``DIR/rel`` as not being ``what`` (e.g. "an EXR file")."""
+        path = self.file(rel)
+        try:
+            return decode(path)
+        except UserError:
+            raise
+        except _DECODE_ERRORS as exc:
+            raise self.file_error(rel, f"cannot be read as {what} ({type(exc).__name__}: {exc})") from None
+
+    def read_exr(self, rel: str) -> dict[str, np.ndarray]:
+        """The channels of the dataset's EXR file ``rel`` ({name: (H, W) float32}), checked."""
+        return self.read(rel, io.read_exr, "an EXR file")
+
+    def read_png(self, rel: str) -> np.ndarray:
+        """The dataset's PNG file ``rel`` in its stored bit depth (RGB order), checked."""
+        return self.read(rel, io.read_png, "a PNG file")
+
+    def read_json(self, rel: str):
+        """The dataset's JSON file ``rel`` as plain data, checked."""
+        return self.read(rel, io.read_json, "a JSON file")
+
+    def missing(self) -> list[str]:
+        """Relative paths the manifest lists whose file is not there (no hashing: a stat per file)."""
+        return [rel for rel in self.manifest.files if not (self.root / rel).is_file()]
+
+    def check_files(self) -> None:
+        """UserError naming the first file the manifest lists that is missing (a stat per file; the
+        sha256 of a file is checked when it is read)."""
+        gone = self.missing()
+        if gone:
+            more = f" (and {len(gone) - 1} more files)" if len(gone) > 1 else ""
+            raise self.file_error(gone[0], f"missing{more}")
+
+    # -- images and truth ------------------------------------------------------------------------
     def image(self, shot_id: str, kind: str = "exr") -> np.ndarray:
         """``exr``: (H, W, 3) float32 linear radiance; ``png``: (H, W, 3) uint16 delivered image
         (8/16-bit and (H, W) for a one-channel sensor: see docs/dataset.md)."""
         images = self.shot(shot_id).images
         if kind == "png":
-            return io.read_png(self.root / images.png)
+            return self.read_png(images.png)
         if kind != "exr":
             raise ValueError(f"kind must be 'exr' or 'png', got {kind!r}")
-        ch = io.read_exr(self.root / images.exr)
-        return np.stack([ch["R"], ch["G"], ch["B"]], axis=-1)
+        return self.read(images.exr, lambda p: _stack(io.read_exr(p), "RGB"), "an RGB EXR file")
 
     def has_truth(self, camera_id: str, layer: str) -> bool:
         """Whether the manifest lists ``layer`` for ``camera_id``."""
@@ -68,25 +197,21 @@ class Dataset:
         if layer not in layers:
             raise UserError(f"no layer {layer!r}{did_you_mean(layer, layers)}; layers: {', '.join(layers)}",
                             file=str(self.root))
-        path = self.root / layers[layer]
-        if path.suffix == ".png":
-            return io.read_png(path)
-        ch = io.read_exr(path)
-        if layer in _VECTOR_LAYERS:
-            return np.stack([ch["X"], ch["Y"], ch["Z"]], axis=-1)
-        if set(ch) == {"u", "v"}:  # projector_<id>_uv: (H, W, 2) projector pixels, NaN = not lit
-            return np.stack([ch["u"], ch["v"]], axis=-1)
-        if set(ch) == {"coc", "coc_signed"}:  # (H, W, 2): diameter, signed diameter (pixels)
-            return np.stack([ch["coc"], ch["coc_signed"]], axis=-1)
-        (only,) = ch.values()
-        return only
+        rel = layers[layer]
+        if rel.endswith(".png"):
+            return self.read_png(rel)
+        return self.read(rel, lambda p: _truth_layer(io.read_exr(p), layer), f"the EXR file of truth layer {layer}")
 
     def verify(self) -> list[str]:
         """Relative paths whose file is missing or whose sha256 differs from the manifest."""
         bad = []
         for rel, digest in self.manifest.files.items():
             path = self.root / rel
-            if not path.exists() or io.sha256_file(path) != digest:
+            try:
+                ok = path.is_file() and io.sha256_file(path) == digest
+            except OSError:
+                ok = False
+            if not ok:
                 bad.append(rel)
         return bad
 
@@ -98,10 +223,8 @@ class Dataset:
 
     def scene_data(self) -> dict:
         """The resolved scene as plain data (the parsed YAML mapping, not validated); UserError
-        naming the file (and line) if it is missing, unreadable or not a mapping."""
-        from generator.scene.config import read_yaml
-
-        data = read_yaml(self.scene_file)
+        naming the file (and line) if it is missing, damaged, unreadable or not a mapping."""
+        data = read_yaml(self.file(self.manifest.scene.file))
         if not isinstance(data, dict):
             raise UserError("the resolved scene is not a YAML mapping", file=str(self.scene_file))
         return data
@@ -109,28 +232,46 @@ class Dataset:
     def scene(self):
         """The resolved scene as the typed ``generator.scene.config.Scene``, validated as a scene
         file is (UserError naming the file and key path if it is not one)."""
-        from generator.scene.config import load_scene
-
-        return load_scene(self.scene_file)
+        return load_scene(self.file(self.manifest.scene.file))
 
     def geometry(self) -> list:
         """The exact geometry of every scene object, in scene order
         (``generator.scene.geometry.scene_geometry`` of :meth:`scene`)."""
-        from generator.scene.geometry import scene_geometry
+        from generator.scene.geometry import scene_geometry  # lazy: trimesh + scipy, ~0.35 s; only this needs them
 
         return scene_geometry(self.scene(), self.scene_file)
 
 
+def _stack(channels: dict[str, np.ndarray], names: str) -> np.ndarray:
+    return np.stack([channels[n] for n in names], axis=-1)
+
+
+def _truth_layer(ch: dict[str, np.ndarray], layer: str) -> np.ndarray:
+    if layer in _VECTOR_LAYERS:
+        return _stack(ch, "XYZ")
+    if set(ch) == {"u", "v"}:  # projector_<id>_uv: (H, W, 2) projector pixels, NaN = not lit
+        return _stack(ch, "uv")
+    if set(ch) == {"coc", "coc_signed"}:  # (H, W, 2): diameter, signed diameter (pixels)
+        return np.stack([ch["coc"], ch["coc_signed"]], axis=-1)
+    if len(ch) != 1:
+        raise ValueError(f"expected one channel, got {', '.join(sorted(ch)) or 'none'}")
+    (only,) = ch.values()
+    return only
+
+
 def load(root: str | Path) -> Dataset:
-    """Open the dataset in folder ``root``; UserError if it is not one (no or a wrong manifest)."""
+    """Open the dataset in folder ``root``: read and check its manifest (UserError if there is none
+    or it is not one). Files are read, and checked against the manifest's sha256, on use."""
     root = Path(root)
     path = root / MANIFEST_FILE
     if not path.exists():
         raise UserError(f"not a plasterbench dataset (no {MANIFEST_FILE})", file=str(root))
+    lost = (f"the record of the render is lost: render it again (plasterbench render SCENE --out {root} "
+            "redoes every job)")
     try:
         data = io.read_json(path)
     except ValueError as exc:
-        raise UserError(f"{MANIFEST_FILE} is not valid JSON: {exc}", file=str(root)) from None
-    manifest = Manifest.from_json(data, str(path))
-    cameras = {cid: PinholeCamera.from_json(io.read_json(root / entry.file)) for cid, entry in manifest.cameras.items()}
-    return Dataset(root, manifest, cameras)
+        raise UserError(f"not valid JSON ({exc}); {lost}", file=str(path)) from None
+    except OSError as exc:
+        raise UserError(f"cannot be read ({exc.strerror or exc}); {lost}", file=str(path)) from None
+    return Dataset(root, Manifest.from_json(data, str(path)))

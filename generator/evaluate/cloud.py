@@ -12,9 +12,13 @@ from generator.errors import UserError
 from generator.evaluate import metrics as em
 from generator.evaluate.figures import robust, scale_length, subsample, threshold, tolerance
 from generator.evaluate.inputs import read_surface
+from generator.evaluate.intersections import self_intersecting_faces
+from generator.evaluate.neighbourhoods import border_points, median_spacing, roughness
 from generator.evaluate.reference import Reference
+from generator.evaluate.register import register_similarity
 from generator.evaluate.results import Evaluation
 from generator.evaluate.settings import CLOUD_BORDER_M, ROUGHNESS_SPACINGS, Reconstruction, Settings
+from generator.evaluate.surface import merge_vertices, nearest_distance
 
 
 def _reference_samples(ref: Reference, s: Settings, cameras: list[str]) -> tuple[np.ndarray, str]:
@@ -30,8 +34,6 @@ def _reference_samples(ref: Reference, s: Settings, cameras: list[str]) -> tuple
 
 def _roughness(used: np.ndarray, s: Settings) -> dict:
     """Roughness statistics of the points, with the kernel radius and its rule."""
-    from generator.evaluate.neighbourhoods import median_spacing, roughness
-
     if s.roughness_radius is not None:
         if not s.roughness_radius > 0:
             raise UserError(f"must be > 0 metres, got {s.roughness_radius}", path="--roughness-radius")
@@ -53,9 +55,6 @@ def surface_figures(ref: Reference, points: np.ndarray, faces: np.ndarray | None
 
     Returns (figures, signed distance (N,) float64 metres of each point, NaN where not used).
     """
-    from generator.evaluate.intersections import self_intersecting_faces
-    from generator.evaluate.surface import nearest_distance
-
     keep = subsample(len(points), s.max_points, s.seed)
     used = points[keep]
     signed, _, _ = ref.surface.signed_distance(used)
@@ -85,8 +84,6 @@ def registration(ref: Reference, points: np.ndarray, border_mask: np.ndarray, bo
                  scale_length_m: float | None) -> dict:
     """The 7-parameter similarity minimising E_1/2 of the points off the border, and the robust
     norms before and after it."""
-    from generator.evaluate.register import register_similarity
-
     inner = points[~border_mask]
     inner = inner[subsample(len(inner), s.max_points, s.seed)]
     if len(inner) < 7:
@@ -106,8 +103,6 @@ def registration(ref: Reference, points: np.ndarray, border_mask: np.ndarray, bo
 
 def _read_points(recon: Reconstruction) -> tuple[np.ndarray, np.ndarray | None]:
     """(points (N, 3) float64 world metres, faces (F, 3) int or None for a cloud) of the file."""
-    from generator.evaluate.surface import merge_vertices
-
     data = read_surface(recon.path, need_faces=recon.kind == "mesh")
     if data.faces is None:
         return data.points, None
@@ -118,8 +113,6 @@ def _read_points(recon: Reconstruction) -> tuple[np.ndarray, np.ndarray | None]:
 
 def evaluate_surface_file(ref: Reference, recon: Reconstruction, s: Settings) -> Evaluation:
     """A cloud or a mesh file: the 3D family and its robust norms (optionally registered)."""
-    from generator.evaluate.neighbourhoods import border_points
-
     points, faces = _read_points(recon)
     g, g_rule = tolerance(ref, s)
     threshold_m, t_rule = threshold(s, g)

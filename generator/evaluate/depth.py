@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from scipy.ndimage import binary_erosion
 
 from generator.errors import UserError
 from generator.evaluate import metrics as em
@@ -55,8 +56,6 @@ def _reference_view(ref: Reference, depth: np.ndarray, s: Settings, g: float, g_
 
 def _map_registration(ref: Reference, world: np.ndarray, valid: np.ndarray, s: Settings, L: float) -> dict:
     """The registration of a back-projected map, without a border eroded from its valid region."""
-    from scipy.ndimage import binary_erosion
-
     b = MAP_BORDER_PX if s.border is None else s.border
     if b < 0:
         raise UserError(f"must be >= 0, got {b}", path="--border")

@@ -27,6 +27,7 @@ from generator.evaluate.figures import robust, scale_length
 from generator.evaluate.reference import Reference
 from generator.evaluate.results import Evaluation
 from generator.evaluate.settings import Reconstruction, Settings
+from generator.truth.stereo import nonocc_mask, occlusion_mask
 
 
 def rectified_pair(reference: PinholeCamera, other: PinholeCamera, name: str | None = None,
@@ -96,8 +97,6 @@ def _dataset_pair(ref: Reference, other: str) -> str | None:
 def _nonocc(ref: Reference, pair: RectifiedPair, other: str, d_gt: np.ndarray) -> tuple[np.ndarray, str]:
     """(H, W) bool: reference pixels with truth that ``other`` sees, and where that comes from:
     the dataset's nonocc layer for its own pairs, else the same rule (generator.truth.stereo)."""
-    from generator.truth.stereo import nonocc_mask, occlusion_mask
-
     if _dataset_pair(ref, other) is not None and "nonocc" in ref.layers():
         return ref.truth("nonocc") == 255, f"nonocc = also seen by {other} (truth nonocc.png)"
     occluded = occlusion_mask(ref.truth("position"), ref.camera, ref.ds.cameras[other], ref.truth("depth", other))

@@ -19,9 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
 from generator.errors import UserError
-from generator.io import read_bytes, read_pfm
+from generator.io import read_bytes, read_exr, read_pfm, read_png
 
 # --------------------------------------------------------------------------------------------
 # Maps: one reader per suffix, each returning float64 arrays with NaN where no value is given
@@ -90,11 +91,9 @@ _VECTOR_GROUPS = (("X", "Y", "Z"), ("R", "G", "B"), ("x", "y", "z"))
 
 
 def _read_exr_map(path: Path, req: MapRequest) -> np.ndarray:
-    from generator import io
-
     _exists(path)
     try:
-        channels = io.read_exr(path)
+        channels = read_exr(path)
     except Exception as exc:  # OpenEXR raises plain Exceptions for unreadable files
         raise UserError(f"not a readable OpenEXR file: {exc}", file=str(path)) from None
     names = sorted(channels)
@@ -127,11 +126,9 @@ def _read_exr_map(path: Path, req: MapRequest) -> np.ndarray:
 
 
 def _read_png_map(path: Path, req: MapRequest) -> np.ndarray:
-    from generator import io
-
     _exists(path)
     try:
-        image = io.read_png(path)
+        image = read_png(path)
     except OSError:
         raise UserError("not a readable PNG file", file=str(path)) from None
     if image.dtype not in (np.uint8, np.uint16):
@@ -208,8 +205,6 @@ class SurfaceData:
 
 
 def _read_trimesh(path: Path) -> SurfaceData:
-    import trimesh
-
     _exists(path)
     try:
         loaded = trimesh.load(str(path), process=False)

@@ -10,7 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from generator.dataset.manifest import ShotEntry
+from generator.dataset.reader import load
 from generator.errors import UserError, did_you_mean
+from generator.evaluate.surface import ExactSurface
 
 
 class Reference:
@@ -22,12 +24,11 @@ class Reference:
     """
 
     def __init__(self, root: str | Path, camera: str | None, need_camera: bool):
-        from generator.dataset.reader import load
-
         self.root = Path(root)
         if not self.root.exists():
             raise UserError("dataset folder not found", file=str(self.root))
         self.ds = load(self.root)
+        self.ds.check_files()  # a missing file is named up front; a damaged one when it is read
         cams = list(self.ds.cameras)
         if camera is None:
             if need_camera and len(cams) > 1:
@@ -70,8 +71,6 @@ class Reference:
     @cached_property
     def surface(self):
         """The exact surface of the scene's objects (generator.evaluate.surface.ExactSurface)."""
-        from generator.evaluate.surface import ExactSurface
-
         return ExactSurface(self.ds.geometry())
 
     @property

@@ -21,6 +21,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize
+from scipy.spatial.transform import Rotation
 
 from generator.evaluate.metrics import half_norm
 
@@ -51,8 +53,6 @@ class Similarity:
         return Similarity(other.scale * self.scale, other.R @ self.R, other.scale * other.R @ self.t + other.t)
 
     def to_json(self) -> dict:
-        from scipy.spatial.transform import Rotation
-
         rotvec = Rotation.from_matrix(self.R).as_rotvec()
         angle = float(np.linalg.norm(rotvec))
         return {"scale": float(self.scale), "rotation_matrix": self.R.tolist(),
@@ -88,8 +88,6 @@ def umeyama(source: np.ndarray, target: np.ndarray, weights: np.ndarray | None =
 def _delta(x: np.ndarray, centre: np.ndarray, length: float) -> Similarity:
     """The similarity of the 7 search parameters: rotation vector (rad), translation / length,
     log scale; rotation and scale act about ``centre``."""
-    from scipy.spatial.transform import Rotation
-
     R = Rotation.from_rotvec(x[:3]).as_matrix()
     s = math.exp(float(x[6]))
     return Similarity(s, R, centre + x[3:6] * length - s * R @ centre)
@@ -146,8 +144,6 @@ def _robust_icp(P: np.ndarray, distance: DistanceFn, current: Similarity, f_curr
 def _powell(P: np.ndarray, distance: DistanceFn, best: Similarity, f_best: float,
             info: dict) -> tuple[Similarity, float]:
     """Powell on the exact objective E_1/2, about the centroid of the current fit."""
-    from scipy.optimize import minimize
-
     moved = best.apply(P)
     centre = moved.mean(axis=0)
     length = float(np.sqrt(np.mean(np.sum((moved - centre) ** 2, axis=1)))) or 1.0

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 
 from generator.numbers import format_number
@@ -36,8 +37,6 @@ def diverging_colors(values: np.ndarray, limit: float) -> np.ndarray:
 
 def sequential_colors(values: np.ndarray, limit: float) -> np.ndarray:
     """(...,) values in [0, limit] → (..., 3) uint8 RGB (viridis)."""
-    import cv2
-
     v = np.clip(np.nan_to_num(np.asarray(values, dtype=np.float64) / limit), 0.0, 1.0)
     grey = np.round(v * 255).astype(np.uint8)
     shape = grey.shape
@@ -50,8 +49,6 @@ def error_colors(values: np.ndarray, limit: float, signed: bool = True) -> np.nd
 
 
 def _text(img, text, org, scale=0.45, color=(20, 20, 20), thickness=1):
-    import cv2
-
     cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, color, thickness, cv2.LINE_AA)
 
 
@@ -65,8 +62,6 @@ def difference_picture(values: np.ndarray, possible: np.ndarray, estimated: np.n
 
     Returns (h, w, 3) uint8 RGB; images narrower than 480 px are enlarged (nearest).
     """
-    import cv2
-
     H, W = values.shape
     colours = error_colors(values, limit, signed)
     colours[possible & ~estimated] = NO_ESTIMATE
@@ -101,8 +96,6 @@ def histogram_picture(values: np.ndarray, lo: float, hi: float, unit: str, title
 
     Returns (360, 640, 3) uint8 RGB.
     """
-    import cv2
-
     v = np.asarray(values, dtype=np.float64)
     v = v[np.isfinite(v)]
     counts, edges = np.histogram(v, bins=bins, range=(lo, hi))

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from generator import io
+from generator.evaluate.report import difference_picture, error_colors, histogram_picture
 from generator.evaluate.settings import Reconstruction
 
 
@@ -43,20 +44,14 @@ def clean(value):
 
 
 def _write_difference(path: Path, spec: dict) -> None:
-    from generator.evaluate.report import difference_picture
-
     io.write_png(path, difference_picture(**spec))
 
 
 def _write_histogram(path: Path, spec: dict) -> None:
-    from generator.evaluate.report import histogram_picture
-
     io.write_png(path, histogram_picture(**spec))
 
 
 def _write_errors_ply(path: Path, spec: dict) -> None:
-    from generator.evaluate.report import error_colors
-
     colours = error_colors(spec["values"], spec["limit"], signed=True)
     colours[~np.isfinite(spec["values"])] = (128, 128, 128)
     # CloudCompare and MeshLab read the extra vertex property as a scalar field

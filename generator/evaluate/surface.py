@@ -18,6 +18,8 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
+from generator.scene.geometry import MeshGeometry, RectangleGeometry, SphereGeometry
+
 # --------------------------------------------------------------------------------------------
 # Closest point on triangles (Ericson, Real-Time Collision Detection, §5.1.5), vectorised
 
@@ -330,8 +332,6 @@ class ExactSurface:
     """
 
     def __init__(self, geometries):
-        from generator.scene.geometry import MeshGeometry
-
         self.geometries = list(geometries)
         if not self.geometries:
             raise ValueError("no geometry")
@@ -346,8 +346,6 @@ class ExactSurface:
 
     @staticmethod
     def kinds() -> dict:
-        from generator.scene.geometry import MeshGeometry, RectangleGeometry, SphereGeometry
-
         return {
             SphereGeometry: (_sphere_distance, _sphere_area, _sample_sphere),
             RectangleGeometry: (_rectangle_distance, _rectangle_area, _sample_rectangle),

@@ -86,8 +86,8 @@ class View:
 
 
 def camera_file(ds: Dataset, camera_id: str) -> dict:
-    """The camera's JSON file (cameras/<id>.json) as a dict."""
-    return io.read_json(ds.root / ds.manifest.cameras[camera_id].file)
+    """The camera's JSON file (cameras/<id>.json) as a dict (checked: Dataset.read_json)."""
+    return ds.read_json(ds.manifest.cameras[camera_id].file)
 
 
 def is_rectified(ds: Dataset, camera_id: str) -> bool:

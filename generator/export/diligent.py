@@ -68,7 +68,7 @@ def export_diligent(ds: Dataset, out: Path, opts: ExportOptions) -> dict:
         block = Path(rel).stem
         if opts.blocks is not None and block not in opts.blocks:
             continue
-        table = io.read_json(ds.root / rel)
+        table = ds.read_json(rel)
         cam_id = table["camera"]
         rows = table["images"]
         linear = [ds.image(row["shot"], "exr").astype(np.float64) for row in rows]

@@ -68,7 +68,7 @@ def _views_with_surface(ds: Dataset, opts: ExportOptions) -> tuple[list[View], d
 
 def _write_view(ds: Dataset, out: Path, i: int, view: View, d: np.ndarray, opts: ExportOptions) -> dict:
     """cams/, images/ and depths/ files of view ``i``; its entry of the summary."""
-    import cv2
+    import cv2  # lazy: OpenCV takes ~16 ms to import; `plasterbench --help` loads generator.export
 
     cam = view.camera
     finite = d[np.isfinite(d)]

@@ -102,7 +102,7 @@ def _write_cameras(ds: Dataset, out: Path, cams: list[str]) -> None:
 def _write_projectors(ds: Dataset, out: Path) -> list[str]:
     projectors = []
     for pid, entry in ds.manifest.projectors.items():
-        proj = PinholeCamera.from_json(io.read_json(ds.root / entry.file))
+        proj = ds.read(entry.file, lambda p: PinholeCamera.from_json(io.read_json(p)), "a projector file")
         io.atomic_write_text(out / "projectors" / f"{pid}.yml", opencv_yaml(
             [("projector_id", pid), ("image_width", proj.width), ("image_height", proj.height), ("K", proj.K),
              ("dist", _dist_vector([])), ("R", proj.R), ("T", proj.t[:, None]), ("C", proj.C[:, None])],

@@ -53,6 +53,7 @@ SPHERE_SUBDIVISIONS = 5
 
 def scene_meshes(ds: Dataset) -> list[tuple[str, object]]:
     """(object id, trimesh.Trimesh) of every scene object, world frame, metres; spheres as icospheres."""
+    # lazy, as in export_ply
     import trimesh
 
     from generator.scene.geometry import MeshGeometry, RectangleGeometry, SphereGeometry
@@ -97,7 +98,7 @@ def _clouds(ds: Dataset, out: Path, cams: list[str], opts: ExportOptions) -> tup
 
 def _meshes(ds: Dataset, out: Path) -> list[dict]:
     """meshes/<object>.ply and meshes/scene.ply; the summary rows."""
-    import trimesh
+    import trimesh  # lazy, as in export_ply
 
     meshes = []
     objects = scene_meshes(ds)
@@ -110,6 +111,7 @@ def _meshes(ds: Dataset, out: Path) -> list[dict]:
 
 
 def export_ply(ds: Dataset, out: Path, opts: ExportOptions) -> dict:
+    # lazy: trimesh (+ scipy) takes ~0.35 s to import and generator.export loads with `plasterbench --help`
     import trimesh
 
     check_blocks(ds, opts)

@@ -70,6 +70,7 @@ def export(dataset: str | Path | Dataset, fmt: str, options: ExportOptions = Exp
     ds = dataset if isinstance(dataset, Dataset) else load(dataset)
     if not ds.manifest.complete:
         raise UserError("the dataset is incomplete: run render again to finish it", file=str(ds.root))
+    ds.check_files()  # a missing file is named before anything is written; a damaged one when read
     final = Path(out) if out is not None else ds.root / "exports" / fmt
     final.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale(final)

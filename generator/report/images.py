@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from generator import io
@@ -38,11 +39,8 @@ def _write_png(path: Path, image: np.ndarray) -> None:
     io.write_png(path, image, compression=None, durable=False)
 
 
-def thumbnail(src: Path, dst: Path, width: int) -> dict:
-    """8-bit RGB thumbnail of a delivered PNG (area average), at most ``width`` px wide."""
-    import cv2
-
-    image = io.read_png(src)
+def thumbnail(image: np.ndarray, dst: Path, width: int) -> dict:
+    """8-bit RGB thumbnail of a delivered PNG's pixels (area average), at most ``width`` px wide."""
     h, w = image.shape[:2]
     tw = min(width, w)
     th = max(1, round(h * tw / w))
@@ -69,24 +67,16 @@ _LUTS: dict[str, np.ndarray] = {}
 
 def _lut(name: str) -> np.ndarray:
     if name not in _LUTS:
-        import matplotlib
+        import matplotlib  # lazy: matplotlib takes ~0.1 s to import; only the report's pictures use it
 
         _LUTS[name] = np.round(matplotlib.colormaps[name](np.linspace(0, 1, 256))[:, :3] * 255).astype(np.uint8)
     return _LUTS[name]
 
 
-def _exr_scalar(path: Path) -> np.ndarray:
-    ch = io.read_exr(path)
-    if "coc" in ch:  # coc.exr: diameter and signed diameter; show the diameter
-        return ch["coc"]
-    if len(ch) != 1:
-        raise ValueError(f"{path}: expected one channel, got {sorted(ch)}")
-    (only,) = ch.values()
-    return only
-
-
-def scalar_map(src: Path, dst: Path, cmap: str) -> dict:
-    a = _sample(_exr_scalar(src))
+def scalar_map(layer: np.ndarray, dst: Path, cmap: str) -> dict:
+    """A scalar truth layer as Dataset.truth gives it, colour-mapped over its own range; of a
+    (H, W, 2) layer (coc: diameter, signed diameter) the first channel."""
+    a = _sample(layer[..., 0] if layer.ndim == 3 else layer)
     finite = np.isfinite(a)
     out = np.empty(a.shape + (3,), np.uint8)
     out[:] = BACKGROUND
@@ -101,14 +91,13 @@ def scalar_map(src: Path, dst: Path, cmap: str) -> dict:
             "valid": float(finite.mean())}
 
 
-def vector_map(src: Path, dst: Path, names: tuple[str, ...], scale: tuple[float, ...],
-                offset: tuple[float, ...]) -> dict:
-    """RGB = channel · scale + offset (clipped to [0, 1]); NaN → background."""
-    ch = io.read_exr(src)
-    a = np.stack([_sample(ch[n]) for n in names], axis=-1)
+def vector_map(layer: np.ndarray, dst: Path, scale: tuple[float, ...], offset: tuple[float, ...]) -> dict:
+    """A (H, W, k) truth layer (k ≤ 3: normals X, Y, Z or projector u, v) as RGB = channel · scale +
+    offset (clipped to [0, 1]); NaN → background."""
+    a = _sample(layer)
     finite = np.isfinite(a).all(axis=-1)
     rgb = np.zeros(a.shape[:2] + (3,), np.float32)
-    for i in range(len(names)):
+    for i in range(a.shape[2]):
         rgb[..., i] = a[..., i] * scale[i] + offset[i]
     out = np.empty(a.shape[:2] + (3,), np.uint8)
     out[:] = BACKGROUND
@@ -120,7 +109,7 @@ def vector_map(src: Path, dst: Path, names: tuple[str, ...], scale: tuple[float,
 def label_colours(n: int) -> np.ndarray:
     """(n + 1, 3) uint8: 0 black (background), then light colours by object index (tab20's light
     half, Pastel1, Set3, repeating), distinct from the saturated tab10 of the camera blocks."""
-    import matplotlib
+    import matplotlib  # lazy: as in _lut
 
     tab20, pastel, set3 = (matplotlib.colormaps[k] for k in ("tab20", "Pastel1", "Set3"))
     palette = [tab20(2 * i + 1) for i in range(10)] + [pastel(i) for i in range(9)] + [set3(i) for i in range(12)]
@@ -128,16 +117,16 @@ def label_colours(n: int) -> np.ndarray:
     return np.array(colours, np.uint8)
 
 
-def labels_map(src: Path, dst: Path, n_objects: int) -> dict:
-    a = _sample(io.read_png(src)).astype(np.intp)
+def labels_map(labels: np.ndarray, dst: Path, n_objects: int) -> dict:
+    a = _sample(labels).astype(np.intp)
     colours = label_colours(n_objects)
     out = colours[np.clip(a, 0, n_objects)]
     _write_png(dst, out)
     return {"width": out.shape[1], "height": out.shape[0], "present": sorted(int(v) for v in np.unique(a) if v)}
 
 
-def mask_map(src: Path, dst: Path) -> dict:
-    a = _sample(io.read_png(src))
+def mask_map(mask: np.ndarray, dst: Path) -> dict:
+    a = _sample(mask)
     if a.dtype == np.uint16:
         a = (a >> 8).astype(np.uint8)
     a = np.ascontiguousarray(a)

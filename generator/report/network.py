@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from generator import io
-from generator.dataset.manifest import Manifest
+from generator.dataset.reader import Dataset
 from generator.report.images import label_colours
 
 
@@ -29,19 +29,19 @@ def _frustum_lines(cam: dict, depth: float) -> list[np.ndarray]:
     return lines
 
 
-def surface_points(ds_root: Path, manifest: Manifest, cam_ids: list[str], per_camera: int = 1500) -> tuple:
-    """(N, 3) world points and (N,) object labels sampled from a few cameras' truth."""
+def surface_points(ds: Dataset, cam_ids: list[str], per_camera: int = 1500) -> tuple:
+    """(N, 3) world points and (N,) object labels sampled from a few cameras' truth (read, and
+    checked, by Dataset.truth; a layer not written yet, of an incomplete dataset, is left out)."""
     rng = np.random.default_rng(0)
     pts, labels = [], []
     for cid in cam_ids:
-        layers = manifest.layers(cid)
-        if "position" not in layers or not (ds_root / layers["position"]).exists():
+        layers = ds.manifest.layers(cid)
+        if "position" not in layers or not (ds.root / layers["position"]).exists():
             continue
-        ch = io.read_exr(ds_root / layers["position"])
-        P = np.stack([ch["X"], ch["Y"], ch["Z"]], -1).reshape(-1, 3)
+        P = ds.truth(cid, "position").reshape(-1, 3)
         lab = np.zeros(len(P), np.intp)
-        if "objects" in layers and (ds_root / layers["objects"]).exists():
-            lab = io.read_png(ds_root / layers["objects"]).reshape(-1).astype(np.intp)
+        if "objects" in layers and (ds.root / layers["objects"]).exists():
+            lab = ds.truth(cid, "objects").reshape(-1).astype(np.intp)
         ok = np.isfinite(P).all(axis=1)
         P, lab = P[ok], lab[ok]
         if len(P):
@@ -66,6 +66,7 @@ def _draw_points(ax3, ax2, points: np.ndarray, labels: np.ndarray, n_objects: in
 
 
 def _draw_frustums(ax3, ax2, segs: list[np.ndarray], colors, linewidth: float) -> None:
+    # lazy: matplotlib with its Agg canvas and mplot3d takes ~0.5 s to import; only this plot uses it
     from matplotlib.collections import LineCollection
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
@@ -75,7 +76,7 @@ def _draw_frustums(ax3, ax2, segs: list[np.ndarray], colors, linewidth: float) -
 
 def _draw_cameras(ax3, ax2, cams: dict, blocks: list[dict], fdepth: float, everything: list, handles: list) -> None:
     """Each block's (unrectified) cameras as frustums and centres in one tab10 colour."""
-    import matplotlib
+    import matplotlib  # lazy: as in _draw_frustums
 
     tab = matplotlib.colormaps["tab10"]
     for i, block in enumerate(blocks):
@@ -144,6 +145,7 @@ def _frame_axes(ax3, ax2, everything: list, handles: list) -> None:
 def network_plot(dst: Path, ctx: dict) -> dict:
     """Draw ``network.png``; ctx: cameras, blocks, projectors, lights (plain data), points (N, 3)
     world metres, labels (N,), n_objects, plane_labels. Returns its size in pixels."""
+    # lazy: as in _draw_frustums
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from mpl_toolkits.mplot3d import Axes3D  # noqa: F401 - registers the "3d" projection

@@ -24,11 +24,15 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
+
+import numpy as np
 
 from generator import io
 from generator.dataset.manifest import Manifest
-from generator.dataset.reader import Dataset
+from generator.dataset.reader import Dataset, load
 from generator.report.cache import ImageCache, ImageWork, cache_key
 from generator.report.images import (
     HUGE_BLOCK,
@@ -52,7 +56,7 @@ REPORT_DIR = "report"
 _SKIPPED = {"position", "range"}  # the same surface as depth; not shown
 
 
-def _add_thumbnails(work: ImageWork, root: Path, out: Path, blocks: list[dict], files: dict[str, str]) -> None:
+def _add_thumbnails(work: ImageWork, ds: Dataset, out: Path, blocks: list[dict], files: dict[str, str]) -> None:
     """thumbs/<shot>.png of every shot, smaller in a block of more than HUGE_BLOCK shots."""
     for block in blocks:
         width = SMALL_THUMB_WIDTH if len(block["shots"]) > HUGE_BLOCK else THUMB_WIDTH
@@ -63,35 +67,36 @@ def _add_thumbnails(work: ImageWork, root: Path, out: Path, blocks: list[dict], 
                 continue
             rel = f"thumbs/{s.id}.png"
             work.add(rel, cache_key("thumb", width, sha),
-                     lambda src=root / src_rel, dst=out / rel, w=width: thumbnail(src, dst, w))
+                     lambda sid=s.id, dst=out / rel, w=width: thumbnail(ds.image(sid, "png"), dst, w))
 
 
-def _add_truth_map(work: ImageWork, name: str, src_rel: str, src: Path, dst: Path, rel: str, sha: str,
-                   n_objects: int, proj_size: dict[str, tuple[int, int]]) -> str | None:
-    """Queue the picture of one truth layer; the colormap of a scalar layer (None otherwise)."""
+def _add_truth_map(work: ImageWork, name: str, src_rel: str, src: Callable[[], np.ndarray], dst: Path, rel: str,
+                   sha: str, n_objects: int, proj_size: dict[str, tuple[int, int]]) -> str | None:
+    """Queue the picture of one truth layer (``src()`` reads it, checked: Dataset.truth); the
+    colormap of a scalar layer (None otherwise)."""
     if name in ("normal_camera", "normal_world"):
         work.add(rel, cache_key("normal", sha), lambda src=src, dst=dst: vector_map(
-            src, dst, ("X", "Y", "Z"), (0.5, 0.5, 0.5), (0.5, 0.5, 0.5)))
+            src(), dst, (0.5, 0.5, 0.5), (0.5, 0.5, 0.5)))
     elif name.startswith("projector_") and name.endswith("_uv"):
         w, h = proj_size.get(name[len("projector_"):-len("_uv")], (1, 1))
         work.add(rel, cache_key("uv", w, h, sha), lambda src=src, dst=dst, w=w, h=h: vector_map(
-            src, dst, ("u", "v"), (1 / w, 1 / h), (0.5 / w, 0.5 / h)))
+            src(), dst, (1 / w, 1 / h), (0.5 / w, 0.5 / h)))
     elif name == "objects":
         work.add(rel, cache_key("labels", n_objects, sha),
-                 lambda src=src, dst=dst: labels_map(src, dst, n_objects))
+                 lambda src=src, dst=dst: labels_map(src(), dst, n_objects))
     elif src_rel.endswith(".png"):
-        work.add(rel, cache_key("mask", sha), lambda src=src, dst=dst: mask_map(src, dst))
+        work.add(rel, cache_key("mask", sha), lambda src=src, dst=dst: mask_map(src(), dst))
     elif src_rel.endswith(".exr"):
         unit, cmap = scalar_unit(name)
         work.add(rel, cache_key("scalar", cmap, sha), lambda src=src, dst=dst, cmap=cmap: scalar_map(
-            src, dst, cmap))
+            src(), dst, cmap))
         return cmap
     return None
 
 
-def _add_truth_maps(work: ImageWork, root: Path, out: Path, manifest: Manifest, proj_json: dict,
-                    files: dict[str, str]) -> None:
+def _add_truth_maps(work: ImageWork, ds: Dataset, out: Path, proj_json: dict, files: dict[str, str]) -> None:
     """truth/<camera>/<layer>.png of every shown layer, and the scale bars of the colormaps used."""
+    manifest = ds.manifest
     used_cmaps: set[str] = set()
     proj_size = {pid: (p["width"], p["height"]) for pid, p in proj_json.items()}
     for cid, layers in manifest.truth.items():
@@ -102,8 +107,8 @@ def _add_truth_maps(work: ImageWork, root: Path, out: Path, manifest: Manifest, 
             if sha is None:
                 continue
             rel = f"truth/{cid}/{name}.png"
-            cmap = _add_truth_map(work, name, src_rel, root / src_rel, out / rel, rel, sha, len(manifest.objects),
-                                  proj_size)
+            src = partial(ds.truth, cid, name)
+            cmap = _add_truth_map(work, name, src_rel, src, out / rel, rel, sha, len(manifest.objects), proj_size)
             if cmap is not None:
                 used_cmaps.add(cmap)
     for cmap in sorted(used_cmaps):
@@ -115,7 +120,7 @@ def _add_network(work: ImageWork, ds: Dataset, out: Path, scene: dict, blocks: l
                  proj_json: dict, files: dict[str, str]) -> None:
     """network.png; its sources: cameras, projectors, lights and the sampled truth of up to six
     cameras (the first unrectified one of each block)."""
-    root, manifest = ds.root, ds.manifest
+    manifest = ds.manifest
     lights = plain_lights(manifest)
     rectified = {cid for cid, c in cam_json.items() if c.get("rectified")}
     plot_cams = []
@@ -134,7 +139,7 @@ def _add_network(work: ImageWork, ds: Dataset, out: Path, scene: dict, blocks: l
                         [(b["id"], b["cameras"]) for b in blocks], plane_labels)
 
     def plot() -> dict:
-        points, labels = surface_points(root, manifest, plot_cams)
+        points, labels = surface_points(ds, plot_cams)
         return network_plot(out / "network.png", {
             "cameras": cam_json, "blocks": blocks, "projectors": proj_json, "lights": lights,
             "points": points, "labels": labels, "n_objects": len(manifest.objects), "plane_labels": plane_labels})
@@ -146,12 +151,14 @@ def write_report(dataset_dir: str | Path, force: bool = False) -> Path:
     """Write ``dataset_dir/report/index.html`` and its images; return the page's path.
 
     Images whose sources (by sha256 in the manifest) are unchanged since the last report are
-    kept; ``force`` rebuilds every image. Raises UserError if ``dataset_dir`` is no dataset.
+    kept; ``force`` rebuilds every image. Raises UserError if ``dataset_dir`` is no dataset, or
+    names the first of its files that is missing or damaged (Dataset.file: its sha256 is checked
+    when an image is made from it).
     """
     t0 = time.perf_counter()
-    from generator.dataset.reader import load
 
     ds = load(dataset_dir)
+    ds.check_files()
     root = ds.root
     manifest = ds.manifest
     files: dict[str, str] = dict(manifest.files)
@@ -161,17 +168,17 @@ def write_report(dataset_dir: str | Path, force: bool = False) -> Path:
     work = ImageWork(root, out, cache)
 
     scene = _read_scene(ds)
-    cam_json = {cid: io.read_json(root / entry.file) for cid, entry in manifest.cameras.items()}
-    proj_json = {pid: io.read_json(root / entry.file) for pid, entry in manifest.projectors.items()
+    cam_json = {cid: ds.read_json(entry.file) for cid, entry in manifest.cameras.items()}
+    proj_json = {pid: ds.read_json(entry.file) for pid, entry in manifest.projectors.items()
                  if (root / entry.file).exists()}
     blocks = _blocks(manifest, scene)
-    _add_thumbnails(work, root, out, blocks, files)
-    _add_truth_maps(work, root, out, manifest, proj_json, files)
+    _add_thumbnails(work, ds, out, blocks, files)
+    _add_truth_maps(work, ds, out, proj_json, files)
     _add_network(work, ds, out, scene, blocks, cam_json, proj_json, files)
 
     built = work.run()
     cache.save(out)
-    page = _page(root, manifest, scene, blocks, cam_json, proj_json, work.meta, files)
+    page = _page(ds, scene, blocks, cam_json, proj_json, work.meta, files)
     index = out / "index.html"
     io.atomic_write_text(index, page)
     log.info("report %s: %d images made, %d unchanged, in %.2f s", index, built, work.cached,
@@ -213,8 +220,9 @@ def _blocks(manifest: Manifest, scene: dict) -> list[dict]:
     return [b for b in by_id.values() if b["cameras"] or b["shots"]]
 
 
-def _page(root: Path, manifest: Manifest, scene: dict, blocks: list[dict], cams: dict, projs: dict,
-          meta: dict[str, dict], files: dict[str, str]) -> str:
+def _page(ds: Dataset, scene: dict, blocks: list[dict], cams: dict, projs: dict, meta: dict[str, dict],
+          files: dict[str, str]) -> str:
+    manifest = ds.manifest
     name = manifest.scene.name
     parts: list[str] = []
     add = parts.append
@@ -238,7 +246,7 @@ def _page(root: Path, manifest: Manifest, scene: dict, blocks: list[dict], cams:
     add("</section>")
     add(gallery_section(blocks, meta))
     add(truth_section(manifest, blocks, cams, meta))
-    add(tables_section(root, manifest, files))
+    add(tables_section(ds, files))
     g = manifest.generator
     add(f'<p class="muted">plasterbench {esc(g.version)}, Mitsuba {esc(g.mitsuba)}, '
         f'variant {esc(g.variant)}; scene sha256 {esc(manifest.scene.sha256[:12])}.'

@@ -10,8 +10,8 @@ import csv
 import json
 from pathlib import Path
 
-from generator import io
 from generator.dataset.manifest import Manifest, ShotEntry, light_data
+from generator.dataset.reader import Dataset
 from generator.report.images import HUGE_BLOCK, label_colours, scalar_unit, stride
 from generator.report.markup import esc, html_table, img_tag, num, rel_link
 
@@ -267,7 +267,9 @@ def _camera_truth(cid: str, cam: dict, layers: dict[str, str], meta: dict[str, d
     return "".join(out)
 
 
-def tables_section(root: Path, manifest: Manifest, files: dict[str, str]) -> str:
+def tables_section(ds: Dataset, files: dict[str, str]) -> str:
+    """The pair table and the dataset's tables (each file read, and checked, by Dataset.read)."""
+    root, manifest = ds.root, ds.manifest
     out = ['<section id="tables"><h2>Tables</h2>']
     pairs = manifest.pairs
     if pairs:
@@ -284,38 +286,41 @@ def tables_section(root: Path, manifest: Manifest, files: dict[str, str]) -> str
         if not path.exists():
             continue
         if rel.endswith(".csv"):
-            out.append(_csv_table(path, rel))
+            out.append(_csv_table(ds, rel))
         elif rel.endswith(".txt"):
-            out.append(f"<h3>{esc(rel)}</h3><pre>{esc(path.read_text(encoding='utf-8'))}</pre>")
+            text = ds.read(rel, lambda p: p.read_text(encoding="utf-8"), "a UTF-8 text file")
+            out.append(f"<h3>{esc(rel)}</h3><pre>{esc(text)}</pre>")
         elif rel.endswith(".json") and not (root / (rel[:-5] + ".csv")).exists():
-            out.append(_json_summary(path, rel))
+            out.append(_json_summary(ds.read_json(rel), rel))
     phot = sorted(rel for rel in files if rel.startswith("photometric/") and rel.endswith(".json"))
     if phot:
         out.append('<h3 id="photometric">Photometric sets</h3>')
     for rel in phot:
         path = root / rel
         if path.exists():
-            out.append(_photometric(path, rel))
+            out.append(_photometric(ds.read_json(rel), rel))
     if not pairs and not rels and not phot:
         out.append('<p class="muted">This dataset has no pair, sweep or photometric tables.</p>')
     out.append("</section>")
     return "".join(out)
 
 
-def _csv_table(path: Path, rel: str) -> str:
+def _read_csv(path: Path) -> list[list[str]]:
     with open(path, newline="", encoding="utf-8") as f:
-        rows = list(csv.reader(f))
+        return list(csv.reader(f))
+
+
+def _csv_table(ds: Dataset, rel: str) -> str:
+    rows = ds.read(rel, _read_csv, "a CSV file")
     if not rows:
         return f"<h3>{esc(rel)}</h3><p class='muted'>empty</p>"
     header, body = rows[0], rows[1:]
     units, bins = {}, []
-    js = path.with_suffix(".json")
-    if js.exists():
-        try:
-            data = io.read_json(js)
+    js = rel[:-len(".csv")] + ".json"
+    if (ds.root / js).exists():
+        data = ds.read_json(js)
+        if isinstance(data, dict):
             units, bins = data.get("units", {}), data.get("bins", [])
-        except (OSError, ValueError):
-            pass
     head = [_with_unit(h, units.get(h)) for h in header]
     cells = [[_cell(c) for c in r] for r in body]
     out = [f'<h3>{esc(rel)} <span class="muted">({len(body)} rows; <a href="../{esc(rel)}">CSV</a>)</span></h3>',
@@ -341,21 +346,15 @@ def _with_unit(name: str, unit: str | None) -> str:
     return f"{name} [{unit}]"
 
 
-def _json_summary(path: Path, rel: str) -> str:
-    try:
-        data = io.read_json(path)
-    except (OSError, ValueError):
-        return ""
+def _json_summary(data, rel: str) -> str:
     if isinstance(data, dict):
         rows = [[k, json.dumps(v) if isinstance(v, (dict, list)) else num(v)] for k, v in data.items()]
         return f"<h3>{esc(rel)}</h3>" + html_table(["key", "value"], rows)
     return f"<h3>{esc(rel)}</h3><pre>{esc(json.dumps(data, indent=1)[:4000])}</pre>"
 
 
-def _photometric(path: Path, rel: str) -> str:
-    try:
-        data = io.read_json(path)
-    except (OSError, ValueError):
+def _photometric(data, rel: str) -> str:
+    if not isinstance(data, dict):
         return ""
     rows = [[r.get("shot", ""), r.get("light", ""), num(r.get("position")), num(r.get("direction")),
              num(r.get("direction_camera")), num(r.get("distance")), num(r.get("intensity"))]
