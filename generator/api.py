@@ -31,10 +31,16 @@ from typing import Any, Union
 from generator import pipeline
 from generator.dataset.reader import Dataset, load
 from generator.errors import UserError, did_you_mean
-from generator.evaluate.results import Evaluation
+from generator.evaluate.core import evaluate as score
+from generator.evaluate.results import Evaluation, default_output, write_evaluation
 from generator.evaluate.settings import Reconstruction, Settings
-from generator.export import ExportOptions
+from generator.export import ExportOptions, expand_formats, export_dataset
+from generator.export import export as export_one
 from generator.pipeline import Interrupted, Overrides, Plan, make_plan, render_dataset
+from generator.pipeline.mitsuba_scenes import MitsubaScenes, rendered_camera
+from generator.render import backend
+from generator.render.scene import load_sensor
+from generator.report.page import write_report as write_page
 from generator.scene.config import Scene, scene_from_data
 from generator.scene.config import load_scene as load_scene_file
 
@@ -169,11 +175,14 @@ def render(scene: SceneSource = None, out: str | os.PathLike | None = None, *, v
     Ctrl-C raises :class:`~generator.pipeline.run.Interrupted` after keeping every finished job.
     """
     scene_arg, scene_file = _pipeline_scene(scene, base_dir)
+    formats = [export] if isinstance(export, str) else list(export)
+    if formats:
+        expand_formats(formats)  # an unknown format is refused before the render, not after it
     root = render_dataset(scene_arg, out, variant=variant, overrides=overrides(spp, seed, resolution_scale, preview),
                           force=force, suffix=PREVIEW_SUFFIX if preview else "", executor=executor,
                           scheduler=scheduler, scene_file=scene_file)
-    if export:
-        export_formats(root, [export] if isinstance(export, str) else list(export))
+    if formats:
+        export_formats(root, formats)
     if report:
         write_report(root)
     return load(root)
@@ -193,10 +202,6 @@ def mitsuba_scene(scene: SceneSource, camera_id: str, *, shot: str | None = None
     (``render.pack_channels``) shows its own frame alone, so it matches only up to noise.
     Rectified cameras have no sensor: their images are resampled from the original camera's.
     """
-    from generator.pipeline.mitsuba_scenes import MitsubaScenes, rendered_camera
-    from generator.render import backend
-    from generator.render.scene import load_sensor
-
     the_plan = plan(scene, spp=spp, seed=seed, resolution_scale=resolution_scale, base_dir=base_dir)
     the_shot = _shot_of(the_plan, camera_id, shot)
     mi, dr, _ = backend.mitsuba(variant)
@@ -254,9 +259,6 @@ def evaluate(dataset: DatasetSource, camera: str | None = None, *, depth: str | 
     figures (default: the documented defaults). With ``write`` the evaluation is written to ``out`` (default
     ``DIR/evaluations/<name or input stem>/``) and ``report["files"]`` lists its files' paths.
     """
-    from generator.evaluate.core import evaluate as score
-    from generator.evaluate.results import default_output, write_evaluation
-
     given = {k: v for k, v in zip(_RECONSTRUCTIONS, (depth, disparity, normals, cloud, mesh)) if v is not None}
     if reconstruction is None:
         if len(given) != 1:
@@ -292,8 +294,6 @@ def export(dataset: DatasetSource, fmt: str, *, out: str | os.PathLike | None = 
     into ``out`` (default ``DIR/exports/<fmt>/``, replacing an earlier export); return the folder.
     ``option_fields``: fields of :class:`~generator.export.ExportOptions` (shot_filter,
     blocks, points, spacing, jpeg_quality, depth_num)."""
-    from generator.export import export as export_one
-
     return export_one(_dataset(dataset), fmt, _export_options(options, option_fields), out=out)
 
 
@@ -301,8 +301,6 @@ def export_formats(dataset: DatasetSource, formats: Sequence[str], *, options: E
                    **option_fields: Any) -> Exports:
     """Write several formats (names, comma lists or ``all``) as ``plasterbench export`` does; a
     format that only ``all`` named and the dataset has nothing for is skipped, with the reason."""
-    from generator.export import export_dataset
-
     skipped: dict[str, str] = {}
     root = _dataset(dataset).root
     written = export_dataset(root, list(formats), _export_options(options, option_fields), skipped=skipped)
@@ -312,8 +310,6 @@ def export_formats(dataset: DatasetSource, formats: Sequence[str], *, options: E
 def write_report(dataset: DatasetSource, *, force: bool = False) -> Path:
     """Write ``DIR/report/index.html`` (images whose sources are unchanged are kept; ``force``
     rebuilds them); return the page's path."""
-    from generator.report.page import write_report as write_page
-
     return write_page(_dataset(dataset).root, force=force)
 
 

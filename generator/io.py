@@ -15,6 +15,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import OpenEXR
 
 from generator.errors import UserError
 
@@ -98,8 +99,6 @@ def write_exr(path: str | Path, channels: dict[str, np.ndarray]) -> None:
     channels : {name: (H, W) array}
         One 2-D array per channel, e.g. ``{"Z": depth}`` or ``{"R": r, "G": g, "B": b}``.
     """
-    import OpenEXR
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {name: np.ascontiguousarray(a, dtype=np.float32) for name, a in channels.items()}
@@ -128,8 +127,6 @@ def write_exr_xyz(path: str | Path, xyz: np.ndarray) -> None:
 
 def read_exr(path: str | Path) -> dict[str, np.ndarray]:
     """All channels of an EXR file as {name: (H, W) float32} (multi-channel groups split)."""
-    import OpenEXR
-
     out = {}
     with OpenEXR.File(str(path), separate_channels=True) as f:
         for name, channel in f.channels().items():
@@ -148,7 +145,7 @@ def encode_png(image: np.ndarray, compression: int | None = 1) -> bytes:
     and the exports: level 1); None: OpenCV's own default, tuned for speed (level 1 with the
     SUB filter and the run-length strategy; other bytes, the same pixels), which the report uses.
     """
-    import cv2
+    import cv2  # lazy: OpenCV takes ~16 ms to import; `plasterbench --help` loads io (export) but no PNG
 
     if image.dtype not in (np.uint8, np.uint16):
         raise TypeError(f"PNG needs uint8 or uint16, got {image.dtype}")
@@ -168,7 +165,7 @@ def write_png(path: str | Path, image: np.ndarray, compression: int | None = 1, 
 
 def read_png(path: str | Path) -> np.ndarray:
     """PNG → (H, W) or (H, W, 3) RGB array in its stored bit depth."""
-    import cv2
+    import cv2  # lazy: as in encode_png
 
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:

@@ -13,6 +13,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from generator import io
+from generator.cameras.warp import warp_image
+from generator.scene.sensor import IDEAL_SENSOR
+from generator.sensor.model import deliver, exposure_scale, sensor_channels
 
 if TYPE_CHECKING:
     from generator.pipeline.plan import Plan, Warps
@@ -35,10 +38,6 @@ def write_unit(root: Path, unit, rgb: np.ndarray, scale: float | None, warps: Wa
     delivered with the original's exposure. ``seed``: the scene's render seed (noise is seeded
     per shot from it); ``K``: the camera's (3, 3) intrinsics (vignetting, distortion).
     """
-    from generator.cameras.warp import warp_image
-    from generator.scene.sensor import IDEAL_SENSOR
-    from generator.sensor.model import deliver
-
     hashes, exposure = {}, {}
     sensor = sensor or IDEAL_SENSOR
 
@@ -67,8 +66,6 @@ def sequence_exposure(plan: Plan, exposure: dict[str, float], unit, rgb: np.ndar
     ``exposure``: the books' shot id → scale, read and (for a sequence's first unit) written
     here, so the next unit sees it even before this one is written. None: not in a sequence.
     """
-    from generator.sensor.model import exposure_scale, sensor_channels
-
     key = plan.sequence_of.get(unit[0].id)
     if key is None:
         return None

@@ -6,15 +6,19 @@ manifest, in job order, so a Dask run's dataset equals a local run's byte for by
 
 from __future__ import annotations
 
+import socket
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
+import yaml
 
 from generator.errors import UserError
 from generator.pipeline.mitsuba_scenes import MitsubaScenes, camera_truth, render_unit
 from generator.pipeline.overrides import Overrides
 from generator.pipeline.plan import Job, Plan, SceneInput
 from generator.pipeline.planner import make_plan
+from generator.render import backend
 from generator.scene import config as cfg
 
 
@@ -55,10 +59,6 @@ _WORKER_CACHE: dict[tuple, tuple[Plan, MitsubaScenes]] = {}
 
 
 def _worker_context(source: SceneSource, overrides: Overrides, variant: str) -> tuple[Plan, MitsubaScenes]:
-    import yaml
-
-    from generator.render import backend
-
     key = (source, overrides, variant)
     if key not in _WORKER_CACHE:
         mi, dr, _ = backend.mitsuba(variant)
@@ -83,6 +83,16 @@ def _worker_unit(source: SceneSource, overrides: Overrides, variant: str, job_id
     return render_unit(plan, scenes, unit)
 
 
+def _check_reachable(address: str, timeout: float = 10.0) -> None:
+    """Fail at once (OSError) when a tcp:// scheduler address refuses the connection or does not
+    resolve: Dask's Client would retry for its whole 30 s timeout before saying so."""
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme != "tcp" or not parts.hostname or parts.port is None:  # parts.port: ValueError if bad
+        return  # other schemes and forms: Dask's Client judges them
+    with socket.create_connection((parts.hostname, parts.port), timeout=timeout):
+        pass
+
+
 class DaskCompute:
     """Sends truth and render jobs to an existing Dask distributed cluster. Workers need the
     project installed and the scene's files (meshes, patterns; the scene file itself unless it
@@ -90,15 +100,17 @@ class DaskCompute:
 
     def __init__(self, scheduler, source: SceneSource, overrides: Overrides, variant: str, plan: Plan):
         try:
-            from distributed import Client
+            from distributed import Client  # lazy: optional (Dask), needed by --executor dask only
         except ImportError:
             raise UserError("--executor dask needs the 'distributed' package: pip install distributed",
                             path="--executor") from None
         if not scheduler:
             raise UserError("--executor dask needs --scheduler tcp://HOST:PORT", path="--scheduler")
         try:
+            if isinstance(scheduler, str):
+                _check_reachable(scheduler)
             self.client = scheduler if not isinstance(scheduler, str) else Client(scheduler, timeout=30)
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError) as exc:  # ValueError: a malformed address
             raise UserError(f"cannot reach the Dask scheduler {scheduler}: {exc}", path="--scheduler") from None
         self.args = (source, overrides, variant)
         # submit every render now: workers stay busy while results come back in order

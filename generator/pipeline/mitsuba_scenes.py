@@ -8,8 +8,12 @@ from dataclasses import replace
 import numpy as np
 
 from generator.cameras.camera import PinholeCamera
+from generator.cameras.distortion import distorted_sample_positions, oversampled_camera, resample_to_distorted
+from generator.cameras.projector import projector_texture
 from generator.pipeline.pattern_cache import mono
 from generator.pipeline.plan import Plan
+from generator.render.image import render_image
+from generator.render.scene import build_scene, load_sensor, set_projector_texture
 from generator.truth.layers import truth_outputs
 
 
@@ -26,8 +30,6 @@ class MitsubaScenes:
 
     def _texture(self, unit) -> np.ndarray:
         """The projector texture of a unit: its frame, or one monochrome frame per channel."""
-        from generator.cameras.projector import projector_texture
-
         shot, patterns = unit[0], self.plan.patterns
         p = next(p for p in self.plan.scene.projectors if p.id == shot.projector)
         if len(unit) == 1:
@@ -41,8 +43,6 @@ class MitsubaScenes:
     def get(self, unit=None, objects: tuple[str, ...] | None = None):
         """The scene of a unit's condition with its projector frame(s) set; without a unit, the
         scene without lights and projector that sees ``objects`` (None: all), for truth."""
-        from generator.render.scene import build_scene, set_projector_texture
-
         plan, mi, dr = self.plan, self.mi, self.dr
         shot = unit[0] if unit else None
         condition = shot.condition if shot is not None else ((), None, objects)
@@ -65,8 +65,6 @@ def rendered_camera(plan: Plan, camera_id: str) -> PinholeCamera:
     """The pinhole camera Mitsuba renders for ``camera_id``: the camera itself, or for a camera
     with lens distortion the oversampled pinhole covering its whole distorted frame
     (generator.cameras.distortion.oversampled_camera, ``sensor.oversample`` times finer)."""
-    from generator.cameras.distortion import oversampled_camera
-
     cam = plan.cameras[camera_id]
     if cam.distortion is None:
         return cam
@@ -83,10 +81,6 @@ def render_unit(plan: Plan, scenes: MitsubaScenes, unit) -> np.ndarray:
     (area average of oversample² sub-positions per pixel, each undistorted exactly:
     generator.cameras.distortion).
     """
-    from generator.cameras.distortion import distorted_sample_positions, resample_to_distorted
-    from generator.render.image import render_image
-    from generator.render.scene import load_sensor
-
     first = unit[0]
     s = plan.scene.render
     cam, pinhole = plan.cameras[first.camera], rendered_camera(plan, first.camera)

@@ -16,7 +16,7 @@ import numpy as np
 
 from generator.cameras.acquisition import Shot, block_cameras, expand, render_units, unit_seeds
 from generator.cameras.camera import PinholeCamera
-from generator.cameras.rectify import RectifiedPair
+from generator.cameras.rectify import RectifiedPair, rectify_pair
 from generator.errors import UserError
 from generator.pipeline.pattern_cache import PatternCache, is_mono
 from generator.scene import config as cfg
@@ -181,8 +181,6 @@ def grey_scene(scene: cfg.Scene) -> bool:
 def _rectified_pairs(scene: cfg.Scene, cameras: dict[str, PinholeCamera]) -> tuple[PlannedPair, ...]:
     """Every triplet's pairs: (left, center) horizontal, (center, top) vertical. Disparities
     are kept positive up to 2.5 × the distance to the look-at point."""
-    from generator.cameras.rectify import rectify_pair
-
     out = []
     for block in scene.acquisition:
         if not isinstance(block, cfg.TripletBlock):

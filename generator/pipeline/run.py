@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+import warnings
 from pathlib import Path
 
 from generator.pipeline.bookkeeping import Bookkeeping, remove_orphans
@@ -22,6 +23,7 @@ from generator.pipeline.planner import make_plan
 from generator.pipeline.progress import Progress
 from generator.pipeline.tables import write_static_files
 from generator.pipeline.writer import Writer
+from generator.render import backend
 from generator.scene import config as cfg
 
 log = logging.getLogger(__name__)
@@ -40,11 +42,10 @@ def default_output(scene: cfg.Scene, suffix: str = "") -> Path:
 
 
 def _warm_imports() -> None:
-    # colour-science takes ~0.5 s to import; do it on a spare core while Mitsuba starts.
-    import warnings
-
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        warnings.simplefilter("ignore")  # colour warns about optional matplotlib on import
+        # lazy on purpose: colour-science takes ~0.5 s to import; this thread does it on a spare
+        # core while Mitsuba starts (generator.sensor.model uses it later)
         import colour  # noqa: F401
 
 
@@ -58,8 +59,6 @@ def render_dataset(scene: SceneInput = None, out: str | Path | None = None, vari
     the folder (default renders/<scene name><suffix>). ``executor``: "local" or "dask" (with
     ``scheduler``: an address tcp://HOST:PORT or a distributed.Client).
     """
-    from generator.render import backend
-
     t_start = time.perf_counter()
     threading.Thread(target=_warm_imports, daemon=True).start()
     plan = make_plan(scene, overrides, scene_file)

@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from generator import io
-from generator.cameras.acquisition import Shot, block_cameras
+from generator.cameras.acquisition import Shot, block_cameras, panorama_plan, sweep_target
 from generator.cameras.camera import PinholeCamera
+from generator.cameras.pair_tables import bin_pairs, write_table_csv, write_table_json
+from generator.cameras.pairs import pair_geometry, pair_table
 from generator.dataset.manifest import SCENE_FILE
 from generator.pipeline.bookkeeping import Bookkeeping
 from generator.pipeline.plan import Plan, PlannedPair
@@ -20,10 +22,6 @@ from generator.scene.schema import to_plain
 
 def write_block_tables(root: Path, block, cameras: dict[str, PinholeCamera]) -> list[str]:
     """Sweep tables, the panorama plan and the pair table of one block; their relative paths."""
-    from generator.cameras.acquisition import panorama_plan, sweep_target
-    from generator.cameras.pair_tables import bin_pairs, write_table_csv, write_table_json
-    from generator.cameras.pairs import pair_geometry, pair_table
-
     ids = list(block_cameras(block))
     written: list[str] = []
 

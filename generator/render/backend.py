@@ -113,7 +113,7 @@ def configure_llvm() -> str | None:
 
 def _import_mitsuba():
     configure_llvm()
-    try:
+    try:  # lazy: Mitsuba is imported here only, after configure_llvm() has set DRJIT_LIBLLVM_PATH
         import drjit as dr
         import mitsuba as mi
     except ImportError as exc:  # pragma: no cover - installation problem

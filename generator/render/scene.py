@@ -16,8 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from generator.scene import config as cfg
 from generator.cameras.camera import PinholeCamera
+from generator.cameras.projector import native_projection, supersample_factor
+from generator.scene import config as cfg
 from generator.scene.geometry import Geometry, MeshGeometry, RectangleGeometry, SphereGeometry, shape_key
 
 _registered: set[str] = set()
@@ -173,8 +174,6 @@ def projector_emitter(mi, proj: PinholeCamera, texture: np.ndarray, brightness: 
 
     texture : (Ht, Wt, 3) float32, the bordered (and possibly supersampled) pattern.
     """
-    from generator.cameras.projector import native_projection
-
     fov, to_uv = native_projection(proj, supersample)
     to_world = np.eye(4)
     to_world[:3, :3] = proj.R.T @ np.diag([-1.0, -1.0, 1.0])
@@ -240,8 +239,6 @@ def build_scene(mi, dr, scene: cfg.Scene, geometry: list[Geometry], lights: list
         elif isinstance(light, cfg.AmbientLight):
             d[key] = {"type": "constant", "radiance": _rgb(light.radiance)}
     if projector is not None:
-        from generator.cameras.projector import supersample_factor
-
         pid, proj, texture = projector
         p = next(p for p in scene.projectors if p.id == pid)
         d[projector_key(pid)] = projector_emitter(mi, proj, texture, p.brightness, supersample_factor(p.fill_factor),

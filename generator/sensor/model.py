@@ -105,7 +105,7 @@ def photon_transfer_model(config: SensorConfig) -> tuple[float, float]:
 def _colour():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # colour warns about optional matplotlib on import
-        import colour
+        import colour  # lazy: colour-science takes ~0.9 s to import; pipeline/run.py warms it on a spare core
     return colour
 
 
@@ -117,7 +117,7 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
 @lru_cache(maxsize=None)
 def _camera_rgb_matrix(camera: str) -> tuple[tuple[float, ...], ...]:
     colour = _colour()
-    from colour.recovery import MSDS_BASIS_FUNCTIONS_sRGB_MALLETT2019 as basis
+    from colour.recovery import MSDS_BASIS_FUNCTIONS_sRGB_MALLETT2019 as basis  # lazy: as in _colour
 
     sens = colour.MSDS_CAMERA_SENSITIVITIES[camera]
     shape = colour.SpectralShape(max(sens.shape.start, basis.shape.start), min(sens.shape.end, basis.shape.end), 5)

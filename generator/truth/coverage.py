@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from generator.cameras import networks
 from generator.cameras.camera import PinholeCamera
 from generator.truth.layers import read_depth, read_vectors
 from generator.truth.visibility import seen_by
@@ -32,8 +33,6 @@ def coverage(root: Path, cams: list[PinholeCamera], truth: dict[str, dict[str, s
     ``truth``: camera id → layer name → path relative to ``root`` (depth and position written).
     Returns the JSON report: point count, share seen by ≥ 3 cameras, histogram of counts, rule.
     """
-    from generator.cameras import networks
-
     rng = np.random.default_rng(0)
     depth = {c.id: read_depth(root / truth[c.id]["depth"]) for c in cams}
     X = _sample_points(root, cams, truth, points_per_camera, rng)

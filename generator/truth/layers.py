@@ -14,6 +14,9 @@ import numpy as np
 
 from generator import io
 from generator.cameras.camera import PinholeCamera
+from generator.cameras.projector import projector_pixels
+from generator.truth.cast import cast_truth, visibility
+from generator.truth.masks import discontinuity_mask
 
 # (relative path, writer(path, data), data): one file to write
 Output = tuple[str, Callable[[Path, Any], None], Any]
@@ -77,10 +80,6 @@ def truth_outputs(mi, dr, mi_scene, cam: PinholeCamera, n_objects: int, projecto
     ``projectors``: projector id → its pinhole model; ``point_lights``: light id → (3,) float64
     position, metres, world frame. Runs Mitsuba, so in the process that owns ``mi_scene``.
     """
-    from generator.cameras.projector import projector_pixels
-    from generator.truth.cast import cast_truth, visibility
-    from generator.truth.masks import discontinuity_mask
-
     maps = cast_truth(mi, dr, mi_scene, cam, n_objects)
     out: list[Output] = [(layers[name], layer.write, maps[name]) for name, layer in TRUTH_LAYERS.items()]
     out.append((layers["discontinuity"], io.write_png, _binary(discontinuity_mask(maps["depth"]))))

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+from scipy.ndimage import uniform_filter
 
 # The discontinuity band the dataset ships (truth/<camera>/discontinuity.png) uses these.
 DISCONTINUITY_THRESHOLD = 0.01  # relative
@@ -24,8 +25,6 @@ def grey8(image: np.ndarray) -> np.ndarray:
 def textureless(grey8: np.ndarray, window: int, threshold: float) -> np.ndarray:
     """(H, W) bool: the squared horizontal forward difference of the grey image (8-bit levels),
     averaged over a window × window box, is below threshold (Scharstein & Szeliski 2002)."""
-    from scipy.ndimage import uniform_filter
-
     g = np.asarray(grey8, dtype=np.float64)
     dx = np.zeros_like(g)
     dx[:, :-1] = g[:, 1:] - g[:, :-1]

@@ -12,7 +12,9 @@ import numpy as np
 
 from generator import io
 from generator.cameras.camera import PinholeCamera
+from generator.cameras.rectify import disparity_from_depth
 from generator.truth.layers import Output, read_depth, read_vectors
+from generator.truth.stereo import nonocc_mask, occlusion_mask
 
 
 def pair_layers(cam: PinholeCamera) -> dict[str, str]:
@@ -33,9 +35,6 @@ def pair_outputs(root: Path, pair, truth: dict[str, dict[str, str]]) -> list[Out
     depth and position are already written. Disparity: (H, W) float32 pixels,
     d = x0 − x1 (horizontal) or y0 − y1 (vertical), +inf where no surface; masks (H, W) uint8.
     """
-    from generator.cameras.rectify import disparity_from_depth
-    from generator.truth.stereo import nonocc_mask, occlusion_mask
-
     out: list[Output] = []
     depth = {c.id: read_depth(root / truth[c.id]["depth"]) for c in (pair.cam0, pair.cam1)}
     for cam, other in ((pair.cam0, pair.cam1), (pair.cam1, pair.cam0)):

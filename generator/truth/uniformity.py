@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from generator import io
+from generator.truth.masks import grey8, textureless
 
 UNIFORM_WINDOW, UNIFORM_THRESHOLD = 3, 4.0
 
@@ -21,7 +22,5 @@ def uniformity_mask(png: Path) -> np.ndarray:
     grey-level difference (8-bit) over a 3×3 window is below 4 (Scharstein & Szeliski 2002's
     textureless rule; plasterbench evaluate scores its uniform mask with this layer, see
     generator.evaluate.masks). ``png``: a delivered 8/16-bit image."""
-    from generator.truth.masks import grey8, textureless
-
     grey = grey8(io.read_png(png))
     return np.where(textureless(grey, UNIFORM_WINDOW, UNIFORM_THRESHOLD), 255, 0).astype(np.uint8)
