@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from generator.scene import config as cfg
-from generator.dataset import reader as dataset
 from generator.cameras.acquisition import block_cameras, expand
+from generator.dataset import reader as dataset
 from generator.pipeline import render_dataset
+from generator.scene import config as cfg
 
 INTR = {"width": 96, "height": 72, "fx": 100.0, "fy": 100.0, "cx": 47.5, "cy": 35.5}
 TT_INTR = {**INTR, "fx": 300.0, "fy": 300.0}
@@ -73,6 +73,7 @@ def test_turntable_equals_turning_the_objects(tmp_path, mitsuba):
     data = _base(objects=[block], lights=[{"id": "room", "type": "ambient", "radiance": 1.0}], acquisition=[
         {"id": "tt", "type": "turntable", "intrinsics": TT_INTR, "camera": camera, "steps": 4, "step_deg": 9.0,
          "axis_point": [0.0, 0.0, 0.0]}])
+    data["render"]["spp"] = 64  # Monte-Carlo noise well below a one-pixel shift's difference
     path = tmp_path / "tt.yaml"
     path.write_text(yaml.safe_dump(data))
     tt = dataset.load(render_dataset(path, tmp_path / "tt"))
@@ -96,8 +97,17 @@ def test_turntable_equals_turning_the_objects(tmp_path, mitsuba):
     n1 = tt.truth(f"tt_{k:02d}", "normal_camera")[hit]
     n2 = fixed.truth("fixed", "normal_camera")[hit]
     assert np.abs(n1 - n2).max() < 1e-5
-    i1, i2 = tt.image(f"tt_{k:02d}"), fixed.image("fixed")
-    assert abs(i1.mean() / i2.mean() - 1) < 0.01  # same picture up to Monte-Carlo noise
+    # the same picture pixel for pixel, up to Monte-Carlo noise (the two shots' seeds differ):
+    # |Δ| per pixel (largest channel; the faces are 0.5–1.0) has mean < 0.003 and 99th percentile
+    # < 0.04 (measured 0.0014 and 0.019); the image shifted by one pixel gives 0.0039 and 0.11,
+    # mirrored 0.039 and 0.21
+    i1, i2 = (x.astype(np.float64) for x in (tt.image(f"tt_{k:02d}"), fixed.image("fixed")))
+    def same_picture(a, b):
+        err = np.abs(a - b).max(axis=-1)
+        return err.mean() < 0.003 and np.percentile(err, 99) < 0.04
+
+    assert same_picture(i1, i2)
+    assert not same_picture(np.roll(i1, 1, axis=1), i2) and not same_picture(i1[:, ::-1], i2)  # the test can fail
 
 
 def test_turntable_refuses_point_lights(tmp_path, capsys):

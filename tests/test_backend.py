@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from generator.render import backend
 from generator.dataset import reader as dataset
 from generator.errors import UserError
+from generator.render import backend
 
 from .conftest import SCENES
 
@@ -57,7 +57,7 @@ def test_scalar_variant_matches_llvm_truth(tmp_path, mitsuba):
     """scalar_rgb (the fallback) renders the same geometry: same ground truth, similar image."""
     if mitsuba[2] == "scalar_rgb":
         pytest.skip("only scalar_rgb here: nothing to compare with")
-    args = [str(SCENES / "sphere_on_plane.yaml"), "--resolution-scale", "0.1", "--spp", "16", "--quiet"]
+    args = [str(SCENES / "sphere_on_plane.yaml"), "--resolution-scale", "0.1", "--spp", "64", "--quiet", "--no-report"]
     for variant in ("scalar_rgb", mitsuba[2]):
         subprocess.run([sys.executable, "-m", "generator", "render", *args, "--variant", variant,
                         "--out", str(tmp_path / variant)], check=True, capture_output=True)
@@ -67,5 +67,15 @@ def test_scalar_variant_matches_llvm_truth(tmp_path, mitsuba):
     hit = a.truth("cam0", "mask") > 0
     da, db = a.truth("cam0", "depth")[hit], b.truth("cam0", "depth")[hit]
     assert np.abs(da - db).max() < 1e-5 * db.max()
-    ia, ib = a.image("cam0"), b.image("cam0")
-    assert abs(ia.mean() / ib.mean() - 1) < 0.05  # same light transport, different noise
+    ia, ib = (x.image("cam0").astype(np.float64) for x in (a, b))
+    assert ia.shape == ib.shape == (24, 32, 3)
+
+    def same_picture(x, y):
+        """Same light transport, different noise, pixel for pixel: |Δ| (largest channel, relative
+        to the image's 99th percentile) has mean < 0.02 and 99th percentile < 0.2 (measured at
+        64 spp: 0.0085 and 0.10; the image shifted by one pixel: 0.043 and 0.57)."""
+        err = np.abs(x - y).max(axis=-1) / np.percentile(y, 99)
+        return err.mean() < 0.02 and np.percentile(err, 99) < 0.2
+
+    assert same_picture(ia, ib)
+    assert not same_picture(np.roll(ia, 1, axis=1), ib) and not same_picture(ia[:, ::-1], ib)  # the test can fail

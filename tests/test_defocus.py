@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from generator.dataset import reader as dataset
 from generator.cameras.camera import PinholeCamera, ThinLens
+from generator.dataset import reader as dataset
 from generator.pipeline import render_dataset
 
 from .test_projection import POINTS, _camera, _centroids
@@ -44,51 +44,85 @@ def _edge_scene(focus: float, f_number: float) -> dict:
     }
 
 
-def _disk_esf_width(diameter: float) -> float:
-    """10–90 % width of the edge spread function of a uniform disk (pixels)."""
-    r = diameter / 2
-    x = np.linspace(-r, r, 20001)
-    area = np.cumsum(2 * np.sqrt(np.maximum(r * r - x * x, 0)))
-    area /= area[-1]
-    return float(np.interp(0.9, area, x) - np.interp(0.1, area, x))
+EDGE_U = 47.5  # the edge x = 0 lies in the camera's x = 0 plane (camera at x = 0): image column cx
+_X = np.arange(EDGE_U - 12.5, EDGE_U + 13)  # the 26 pixel centres within 13 px of the edge
+_GRID = np.arange(0.0, 12.0, 0.01)  # candidate blur-disk diameters (px)
+
+
+def _edge_model(diameters: np.ndarray) -> np.ndarray:
+    """(len(diameters), len(_X)): the white share of each pixel of _X when the edge at EDGE_U is
+    blurred by a uniform disk of each diameter and integrated over the box pixel (the film's
+    ``rfilter: box``) — exactly, with no quadrature rule for the pixel's own width."""
+    s = np.linspace(-0.5, 0.5, 41)[None, None, :]  # points across one pixel
+    r = np.maximum(diameters, 1e-6)[:, None, None] / 2
+    t = np.clip((_X[None, :, None] + s - EDGE_U) / r, -1.0, 1.0)
+    # the share of a disk left of a chord at distance t·r from its centre
+    return (0.5 - (t * np.sqrt(1 - t * t) + np.arcsin(t)) / np.pi).mean(axis=-1)
+
+
+_MODEL = _edge_model(_GRID)
+
+
+def _measured_blur(img: np.ndarray) -> np.ndarray:
+    """(H,) the blur-disk diameter (px) of each row's edge profile: the least-squares fit of _MODEL."""
+    cols = _X.astype(int)
+    out = np.full(img.shape[0], np.nan)
+    for row in range(4, img.shape[0] - 4):
+        lo, hi = img[row, :20].mean(), img[row, -20:].mean()  # white and black far from the edge
+        profile = (img[row, cols] - hi) / (lo - hi)
+        out[row] = _GRID[np.argmin(((_MODEL - profile) ** 2).sum(axis=1))]
+    return out
+
+
+def _edge(tmp_path, focus: float):
+    path = tmp_path / f"edge_{focus}.yaml"
+    path.write_text(yaml.safe_dump(_edge_scene(focus=focus, f_number=1.4)))
+    ds = dataset.load(render_dataset(path, tmp_path / f"edge_{focus}"))
+    assert ds.cameras["cam"].lens.focus_distance == focus
+    return ds, _measured_blur(ds.image("cam")[..., 0].astype(np.float64)), ds.truth("cam", "coc")
 
 
 def test_edge_blur_follows_the_coc_truth(tmp_path, mitsuba):
-    path = tmp_path / "edge.yaml"
-    path.write_text(yaml.safe_dump(_edge_scene(focus=0.55, f_number=1.4)))
-    ds = dataset.load(render_dataset(path, tmp_path / "edge"))
-    img = ds.image("cam")[..., 0].astype(np.float64)
-    coc = ds.truth("cam", "coc")  # (H, W, 2): diameter, signed diameter
-    ch = {"coc": coc[..., 0], "coc_signed": coc[..., 1]}
-    objects = ds.truth("cam", "objects")
-    measured, predicted = [], []
-    for row in range(10, img.shape[0] - 10, 6):
-        labels = objects[row]
-        if not ((labels == 1).any() and (labels == 2).any()):
-            continue
-        edge = int(np.argmax(labels == 2))  # first black column
-        c = float(ch["coc"][row, edge])
-        lo, hi = img[row, : edge - 12].mean(), img[row, edge + 12 :].mean()
-        profile = (img[row] - hi) / (lo - hi)  # 1 on white, 0 on black
-        x = np.arange(len(profile)) - edge
-        keep = np.abs(x) <= 12
-        p, xx = profile[keep], x[keep]
-        # a falling profile: first crossings of 0.9 and 0.1
-        x90 = np.interp(0.9, p[::-1], xx[::-1])
-        x10 = np.interp(0.1, p[::-1], xx[::-1])
-        measured.append(x10 - x90)
-        predicted.append(_disk_esf_width(c))
-    measured, predicted = np.array(measured), np.array(predicted)
-    assert len(measured) > 10 and predicted.max() > 4 and predicted.min() < 2
-    # pixel integration adds in quadrature about the width of a box pixel (10–90 %: 0.8 px)
-    slope, intercept = np.polyfit(predicted, np.sqrt(np.maximum(measured**2 - 0.8**2, 0)), 1)
-    corr = np.corrcoef(predicted, measured)[0, 1]
-    print(f"edge spread vs CoC: slope {slope:.3f}, intercept {intercept:.3f} px, correlation {corr:.4f}, "
-          f"CoC {predicted.min():.2f}–{predicted.max():.2f} px over {len(measured)} rows")
-    assert corr > 0.98
-    assert abs(slope - 1) < 0.1
-    sign = ch["coc_signed"][objects > 0]
-    assert (sign < 0).any() and (sign > 0).any()  # in front of and behind the sharp plane
+    """The CoC truth in value and sign against the blur measured on rendered edges.
+
+    Value: each row's edge profile is fitted with the exact model of a uniform disk convolved
+    with the box pixel; the fitted diameters are the truth |c| with slope 1.00 (measured 0.999
+    at focus 0.7 m and 0.8 m). An earlier version of this test compared 10–90 % widths after
+    removing the pixel's width in quadrature (√(w² − 0.8²)) and read a slope of 0.93: that 7 %
+    was the quadrature rule and the linear interpolation between pixel centres, not the truth.
+    Sign: c = A·f_px·(1/s − 1/z) falls by A·f_px·(1/s1 − 1/s2) when the sharp plane moves back
+    from s1 to s2, so the measured blur shrinks where the truth says + (behind the sharp plane)
+    and grows where it says − (in front).
+    """
+    s1, s2 = 0.7, 0.8
+    ds, blur1, coc1 = _edge(tmp_path, s1)
+    _, blur2, coc2 = _edge(tmp_path, s2)
+    lens, fx = ds.cameras["cam"].lens, ds.cameras["cam"].K[0, 0]
+    depth = ds.truth("cam", "depth")
+    hit = np.isfinite(depth)
+    # the truth layer is the thin-lens formula at the exact depth, |c| and c, + behind the sharp plane
+    A = 35e-3 / 1.4
+    assert np.allclose(coc1[..., 1][hit], A * 320.0 * (1 / s1 - 1 / depth[hit]), rtol=1e-5, atol=1e-5)
+    assert np.array_equal(coc1[..., 0][hit], np.abs(coc1[..., 1][hit]))
+    assert np.array_equal(coc1[..., 1][hit] > 0, depth[hit] > s1) and fx == 320.0 and lens.f_number == 1.4
+    c1, c2 = coc1[:, int(EDGE_U) + 1, 1], coc2[:, int(EDGE_U) + 1, 1]  # the first black column
+    rows = np.isfinite(blur1)
+    assert (c1[rows] > 4).sum() >= 20 and (c1[rows] < -4).sum() >= 20  # well blurred on both sides
+    slopes, ratios = [], []
+    for blur, c in ((blur1, c1), (blur2, c2)):
+        big = rows & (np.abs(c) > 1.5)  # below ~1 px the box pixel dominates the profile
+        slopes.append(float((blur[big] * np.abs(c[big])).sum() / (c[big] ** 2).sum()))  # through the origin
+        ratios.append(float(np.median(blur[big] / np.abs(c[big]))))
+    shift = A * fx * (1 / s1 - 1 / s2)  # 1.43 px
+    both = rows & (np.abs(c1) > 1.5) & (np.abs(c2) > 1.5) & (np.sign(c1) == np.sign(c2))
+    change = blur2 - blur1
+    behind, front = float(change[both & (c1 > 0)].mean()), float(change[both & (c1 < 0)].mean())
+    print(f"edge blur vs CoC truth: slopes {slopes[0]:.4f}, {slopes[1]:.4f}; median ratios {ratios[0]:.4f}, "
+          f"{ratios[1]:.4f}; moving focus {s1}→{s2} m changes the blur by {behind:+.3f} px where c > 0, "
+          f"{front:+.3f} px where c < 0 (truth ∓{shift:.3f})")
+    for slope, ratio in zip(slopes, ratios):
+        assert abs(slope - 1) < 0.03 and abs(ratio - 1) < 0.03  # a CoC truth 5 % off fails
+    assert behind == pytest.approx(-shift, abs=0.25) and front == pytest.approx(shift, abs=0.25)
 
 
 @pytest.mark.parametrize("breathing", [False, True])

@@ -136,6 +136,17 @@ def test_sgbm_on_a_rendered_pair(pair, matched, capsys):
     assert abs(s["accuracy"]["median"]) < s["threshold"] and s["f_score"] > 0.6
     assert rv["continuous"]["accuracy"] > rv["discontinuity"]["accuracy"]
     assert wide["completeness"] > rv["all"]["completeness"]
+    # the table of docs/metrics.md ("End-to-end check"), within a stated margin: shares ± 0.03
+    # (3 points), bad-t ± 1.5 points, a ± 0.1 where it is the RMS-dominated figure near 1
+    documented = [
+        (rv["all"]["completeness"], 0.638, 0.03), (rv["continuous"]["completeness"], 0.673, 0.03),
+        (rv["object:ball"]["completeness"], 0.816, 0.03), (wide["accuracy"], 0.765, 0.1),
+        (wide["completeness"], 0.793, 0.03), (rv["continuous"]["accuracy"], 0.217, 0.1),
+        (mb["nonocc"]["bad1"], 0.077, 0.015), (mb["nonocc"]["bad2"], 0.075, 0.015),
+        (mb["nonocc"]["invalid"], 0.072, 0.015), (s["completeness"]["value"], 0.720, 0.03), (s["f_score"], 0.81, 0.03),
+    ]
+    for got, doc, margin in documented:
+        assert got == pytest.approx(doc, abs=margin), (got, doc)
 
 
 @pytest.mark.parametrize("reference, other, axis, role", [

@@ -8,15 +8,19 @@ tolerances sized from the sampling spread (speckle statistics and coverage).
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from generator.scene import patterns as P
 from generator.cli import patterns as patterns_cli
 from generator.errors import UserError
+from generator.scene import patterns as P
 
 SMALL = (160, 120)
 
@@ -50,11 +54,37 @@ def test_random_generators_are_deterministic_from_the_seed(gen, params):
     assert P.generate(gen, SMALL, 5, params=params).sha256 != P.generate(gen, SMALL, 6, params=params).sha256
 
 
-def test_shipped_recipe_is_stable():
-    """A recipe's texture must not drift between versions (ALGORITHM_VERSION guards it)."""
+GOLDEN_PATTERNS = Path(__file__).resolve().parent / "data" / "golden_patterns.json"
+GOLDEN_RESOLUTION = (1024, 768)  # the benchmark's LCD projector, the library's default
+
+
+def _frame_sha256(image: np.ndarray) -> str:
+    """sha256 of a frame's float32 values, with its shape (what the projector is given)."""
+    img = np.ascontiguousarray(image, dtype=np.float32)
+    return hashlib.sha256(repr(img.shape).encode() + img.tobytes()).hexdigest()
+
+
+def test_shipped_patterns_are_stable():
+    """Every frame of every shipped pattern at 1024×768 has the sha256 pinned in
+    tests/data/golden_patterns.json: a recipe's texture must not drift between versions
+    (ALGORITHM_VERSION guards it). After an intended change, rewrite the pins with
+    PLASTERBENCH_UPDATE_GOLDEN=1 (and bump ALGORITHM_VERSION)."""
+    got = {name: {f.id_suffix: _frame_sha256(f.image) for f in P.load_pattern(name, resolution=GOLDEN_RESOLUTION)}
+           for name in P.list_patterns()}
+    if os.environ.get("PLASTERBENCH_UPDATE_GOLDEN"):
+        GOLDEN_PATTERNS.write_text(json.dumps({"resolution": list(GOLDEN_RESOLUTION), "patterns": got},
+                                              indent=1, sort_keys=True) + "\n")
+    golden = json.loads(GOLDEN_PATTERNS.read_text())
+    assert golden["resolution"] == list(GOLDEN_RESOLUTION)
+    expected = golden["patterns"]
+    assert sorted(got) == sorted(expected), "shipped patterns added or removed: PLASTERBENCH_UPDATE_GOLDEN=1"
+    changed = sorted(f"{n}/{f}" for n in got for f in set(got[n]) | set(expected[n])
+                     if got[n].get(f) != expected[n].get(f))
+    assert not changed, f"{len(changed)} frames differ from the golden patterns: {changed[:10]}"
+    assert sum(len(v) for v in got.values()) >= 100  # the Gray codes' 2·(10 + 9) + 2 frames, … all counted
+    # a recipe is its generator with the recipe's seed and parameters
     img = P.load_pattern("speckle_jennings", resolution=(64, 48)).frames[0].image
-    again = P.speckle((64, 48), seed=3652)
-    assert np.array_equal(img, again)
+    assert np.array_equal(img, P.speckle((64, 48), seed=3652))
 
 
 # --------------------------------------------------------------------------------------------
@@ -307,7 +337,8 @@ def test_describe_hand_made_images():
     stripes = P.graycode_image((64, 32), "col", 2, 6)  # period 16: ρ(dx) = 1 − dx/4 near 0
     d = P.describe(stripes)
     assert d.acf_width_x_px == pytest.approx(8.0) and math.isinf(d.acf_width_y_px) and math.isinf(d.acf_width_px)
-    half = np.zeros((10, 10)); half[:, 5:] = 0.8
+    half = np.zeros((10, 10))
+    half[:, 5:] = 0.8
     assert P.describe(half).dark_fraction == 0.5 and P.describe(half).dark_threshold == pytest.approx(0.4)
 
 

@@ -4,6 +4,7 @@ a changed light re-renders only the shots it touches."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import random
 import signal
@@ -11,10 +12,11 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import yaml
 
-from generator.cli import app as cli
 from generator import io
+from generator.cli import app as cli
 from generator.pipeline import render_dataset
 
 POSE = {"look_at": [0.0, 0.0, 0.05]}
@@ -41,31 +43,81 @@ def _no_temp_files(root):
     return not [p for p in root.rglob("*") if io.TMP_MARK in p.name]
 
 
-def test_kill_and_resume_is_byte_identical(tmp_path, mitsuba):
-    path = tmp_path / "scene.yaml"
-    path.write_text(yaml.safe_dump(SCENE))
-    reference = render_dataset(path, tmp_path / "reference")
-    out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "generator", "render", str(path), "--out", str(out), "--quiet"]
-    t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True)
-    full = time.perf_counter() - t0
-    import shutil
+# many tiny jobs (24 truth and 48 shot jobs of a 32×24 camera, a few tens of ms each), so that
+# a kill lands between two of them — or inside one — whatever the machine's speed
+KILL_SCENE = {**SCENE, "name": "resume-kills", "render": {"spp": 64, "max_depth": 3, "seed": 0},
+              "acquisition": [{**SCENE["acquisition"][0],
+                               "intrinsics": {"width": 32, "height": 24, "fx": 35.0, "fy": 35.0, "cx": 15.5,
+                                              "cy": 11.5},
+                               "poses": [{"position": [0.9 * math.cos(a), 0.9 * math.sin(a), 0.7], **POSE}
+                                         for a in np.linspace(0, 2 * math.pi, 24, endpoint=False).tolist()]}]}
 
-    shutil.rmtree(out)
-    rng = random.Random(1)
-    kills = 0
-    for attempt in range(30):
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(rng.uniform(0.2, full))
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
-            kills += 1
-        proc.wait()
-        if kills >= 10:
+
+def _manifest(root):
+    """The manifest as plain data, or None before the first one is written."""
+    try:
+        return json.loads((root / "manifest.json").read_text())
+    except FileNotFoundError:
+        return None
+
+
+def kill_mid_run(cmd, out, sig, wait_for=(), timeout=60.0, stderr=subprocess.DEVNULL):
+    """Start ``cmd`` (a render into ``out``) and send it ``sig`` once it is provably inside its
+    job loop: its manifest records a job more than it had at the start, and it has itself
+    written every file in ``wait_for`` (newer than its start). Returns (jobs recorded before the
+    run, jobs recorded after it, the manifest after it, the return code); ``stderr``: where its
+    stderr goes."""
+    before = _manifest(out)
+    n0 = len(before["jobs"]) if before else 0
+    t_start = time.time_ns()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=stderr)
+
+    def written(rel):
+        try:
+            return (out / rel).stat().st_mtime_ns >= t_start
+        except FileNotFoundError:
+            return False
+
+    t0 = time.perf_counter()
+    while True:
+        m = _manifest(out)
+        if m is not None and len(m["jobs"]) > n0 and all(written(rel) for rel in wait_for):
             break
-    assert kills >= 10
+        assert proc.poll() is None, "the render ended before the kill"
+        assert time.perf_counter() - t0 < timeout
+        time.sleep(0.002)
+    os.kill(proc.pid, sig)
+    rc = proc.wait()
+    after = _manifest(out)
+    return n0, len(after["jobs"]), after, rc
+
+
+def test_kill_and_resume_is_byte_identical(tmp_path, mitsuba):
+    """10 SIGKILLs that provably land mid-run, each right after a chosen job (10 of the 72, in
+    truth and shot jobs) has written its files: before each kill, the manifest records jobs that
+    run did; after it, the manifest says incomplete and jobs are left. The resumed dataset equals
+    an uninterrupted render byte for byte."""
+    from generator import api
+
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(KILL_SCENE))
+    reference = render_dataset(path, tmp_path / "reference")
+    jobs = json.loads((reference / "manifest.json").read_text())["jobs"]
+    order = [job.id for job in api.plan(path).jobs]
+    assert len(order) == len(jobs) == 72 and order[0].startswith("truth/") and order[-1].startswith("shot/")
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "generator", "render", str(path), "--out", str(out), "--quiet", "--no-report"]
+    targets = sorted(random.Random(1).sample(range(1, 70), 10))
+    assert any(order[t].startswith("truth/") for t in targets) and any(order[t].startswith("shot/") for t in targets)
+    kills = []
+    for target in targets:
+        n0, n1, manifest, rc = kill_mid_run(cmd, out, signal.SIGKILL, wait_for=jobs[order[target]]["files"])
+        assert rc == -signal.SIGKILL
+        assert manifest["complete"] is False and n0 < n1 < len(order), (n0, n1)  # jobs done before, jobs left after
+        kills.append((order[target], n0, n1))
+    print(f"{len(kills)} kills (after job, manifest jobs before → after): {kills}")
     subprocess.run(cmd, check=True, capture_output=True)  # resume to the end
+    assert _manifest(out)["complete"] is True
     assert _files(out) == _files(reference)  # every file, byte for byte (sha256)
     for rel in _files(reference):
         assert (out / rel).read_bytes() == (reference / rel).read_bytes()

@@ -27,15 +27,17 @@ def _flat(level: float, shape=(64, 64)) -> np.ndarray:
 # Photon transfer
 
 
-@pytest.mark.parametrize("params", [
-    # gain: null → (4095 − 64) / 10000 = 0.4031 DN/e−
-    dict(full_well=10000.0, read_noise=10.0, dark_offset=64.0, bit_depth=12),
-    # explicit gain, read noise of ~1 DN: the ADC's 1/12 DN² matters
-    dict(full_well=20000.0, gain=0.25, read_noise=4.0, dark_offset=256.0, bit_depth=14),
+@pytest.mark.parametrize("params, gain, intercept", [
+    # gain: null → (2^12 − 1 − 64) / 10000 = 0.4031 DN/e−; (0.4031 · 10)² + 1/12 = 16.3323 DN²
+    (dict(full_well=10000.0, read_noise=10.0, dark_offset=64.0, bit_depth=12), 0.4031, 16.3323),
+    # explicit gain, read noise of ~1 DN: the ADC's 1/12 DN² matters: (0.25 · 4)² + 1/12 = 1.0833 DN²
+    (dict(full_well=20000.0, gain=0.25, read_noise=4.0, dark_offset=256.0, bit_depth=14), 0.25, 1.0833),
 ])
-def test_photon_transfer_line_matches_the_model(params):
+def test_photon_transfer_line_matches_the_model(params, gain, intercept):
     """Flat patches at 10 levels: var(DN) against mean(DN) − offset is a line whose slope is the
-    gain (DN/e−) and whose intercept is (gain · read noise)² + 1/12 DN², within 5 %."""
+    gain (DN/e−) and whose intercept is (gain · read noise)² + 1/12 DN², within 5 % (EMVA 1288's
+    photon transfer, σ²_y = K·μ_y' + K²·σ²_d + 1/12). The expected gain and intercept are worked
+    out by hand from the configuration's numbers above, not taken from the code under test."""
     config = sc.SensorConfig(exposure=sc.EVExposure(mode="ev", ev=0.0), encoding="raw", **params)
     levels = np.array([0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.65, 0.8])  # fractions of full well
     rows = 96
@@ -44,16 +46,19 @@ def test_photon_transfer_line_matches_the_model(params):
     dn = out.code_values.astype(np.float64)
     means = np.array([dn[i * rows : (i + 1) * rows].mean() for i in range(len(levels))])
     variances = np.array([dn[i * rows : (i + 1) * rows].var(ddof=1) for i in range(len(levels))])
-    slope_model, intercept_model = sm.photon_transfer_model(config)
-    signal = means - config.dark_offset
+    # the model's own line is the hand-worked one (4 decimals) ...
+    assert sm.photon_transfer_model(config) == pytest.approx((gain, intercept), abs=1e-4)
+    assert config.gain_dn_per_electron == pytest.approx(gain, abs=1e-4)
+    signal = means - params["dark_offset"]
     # Weighted fit: a sample variance's spread is proportional to the variance itself.
-    w = 1.0 / (slope_model * signal + intercept_model)
+    w = 1.0 / (gain * signal + intercept)
     A = np.stack([signal, np.ones_like(signal)], axis=-1) * w[:, None]
-    slope, intercept = np.linalg.lstsq(A, variances * w, rcond=None)[0]
-    assert slope == pytest.approx(slope_model, rel=0.05)
-    assert intercept == pytest.approx(intercept_model, rel=0.05)
-    # The means follow the gain too (the photon-transfer "signal" axis).
-    assert np.allclose(signal, config.gain_dn_per_electron * levels * config.full_well, rtol=2e-3, atol=0.05)
+    slope, fitted_intercept = np.linalg.lstsq(A, variances * w, rcond=None)[0]
+    # ... and the delivered code values follow it
+    assert slope == pytest.approx(gain, rel=0.05)
+    assert fitted_intercept == pytest.approx(intercept, rel=0.05)
+    # The means follow the gain too (the photon-transfer "signal" axis): gain · level · full well.
+    assert np.allclose(signal, gain * levels * params["full_well"], rtol=2e-3, atol=0.05)
 
 
 def test_saturation_holds_at_the_full_well():

@@ -7,12 +7,17 @@ own XOR loop, and compares the code with ``round(projector_<id>_uv)`` over the p
 truth says the projector lights (finite uv and ``shadow_<id> == 255``). No pixel is excluded
 for straddling a projector-pixel boundary: a camera pixel integrates its footprint, so a pixel
 whose centre lies within a few hundredths of a pixel of a stripe edge decodes to either side
-at 16 spp; with one projector pixel over about 5×5 camera pixels that is well under 1 % of
-the pixels (measured over seeds 0–5: 0.4–0.5 % of columns and 0.3 % of rows on the plane).
+with the samples that land on each side.
 
-The test scenes use a 32×24-pixel projector and the shipped ``graycode_inverse`` recipe, which
-load_pattern sizes to the projector's intrinsics: 5 column bits of 1-px stripes and 4 row bits
-of 2-px stripes (the recipe's ``row_stripe_px: 2``), each with its inverse, then white and black.
+The Gray-code scenes use the benchmark's 1024×768 projector and a tiny 160×120 telephoto camera
+that sees about 55 × 40 projector pixels around the projector's centre, about 4.3 camera pixels
+per projector pixel; the view crosses u = 511.5 and v = 383.5, where every binary bit flips. A
+recipe with 1-px stripes on both axes (10 + 10 bits, each with its inverse) must decode to
+exactly round(u) and round(v); the shipped ``graycode_inverse`` recipe (10 + 9 bits: its rows
+are 2 px, ``row_stripe_px: 2``) to exactly round(u) and round(v) // 2. Required: 99 % of the lit
+pixels per axis (98 % on the ball). Measured at 64 spp: 99.5 % (99.7 % on the plane, 98.8 % and
+99.0 % on the ball); the shipped recipe 99.4 % and 99.8 %. The misses are camera pixels that
+straddle a stripe edge, one projector pixel off.
 """
 
 from __future__ import annotations
@@ -23,59 +28,68 @@ import numpy as np
 import pytest
 import yaml
 
+from generator import io
 from generator.cli import app as cli
 from generator.dataset import reader as dataset
 from generator.dataset.manifest import ShotEntry
-from generator import io
 from generator.pipeline import render_dataset
 
 from .conftest import ROOT, SCENES
 
-PW, PH = 32, 24  # projector pixels: each covers about 5×5 camera pixels on the plane
-GRAYCODE = "graycode_inverse"
+PW, PH = 1024, 768  # the benchmark's LCD projector
+FULL = "graycode_1px"  # a recipe file of the test: 1-px stripes on both axes, inverses, white and black
+GRAYCODE = "graycode_inverse"  # the shipped recipe: 2-px rows
 SPECTRUM = "color_spectrum"
 MIN_CORRECT = 0.99  # the issue's requirement, per axis
+CAMERA = {"id": "cam", "intrinsics": {"width": 160, "height": 120, "fx": 5000.0, "fy": 5000.0, "cx": 79.5, "cy": 59.5},
+          "pose": {"position": [-0.1, -0.9, 1.1], "look_at": [0.0, 0.0, 0.0]}}
 
 
-def _scene(objects: list[dict], patterns: list[str]) -> dict:
-    """A 160×120 camera and a 32×24 projector beside it, looking at the origin; lights off."""
+def _scene(objects: list[dict], patterns: list[str], size=(PW, PH), fx=1200.0, camera=CAMERA, spp=64) -> dict:
+    """A camera and a projector beside it, looking at the origin; lights off in the coding shots."""
+    pw, ph = size
     return {
         "name": "structured-light-test",
         "objects": objects,
         "lights": [{"id": "key", "type": "point", "position": [0.6, -0.6, 1.4], "intensity": 5.0}],
         "projectors": [{"id": "lcd", "pattern": GRAYCODE, "brightness": 2.0, "filter": "nearest",
-                        "intrinsics": {"width": PW, "height": PH, "fx": 37.0, "fy": 37.0,
-                                       "cx": PW / 2 - 0.5, "cy": PH / 2 - 0.5},
-                        "pose": {"position": [0.3, -0.8, 1.0], "look_at": [0.0, 0.0, 0.05]}}],
-        "cameras": [{"id": "cam", "intrinsics": {"width": 160, "height": 120, "fx": 280.0, "fy": 280.0,
-                                                 "cx": 79.5, "cy": 59.5},
-                     "pose": {"position": [-0.1, -0.9, 1.1], "look_at": [0.0, 0.0, 0.05]}}],
+                        "intrinsics": {"width": pw, "height": ph, "fx": fx, "fy": fx,
+                                       "cx": pw / 2 - 0.5, "cy": ph / 2 - 0.5},
+                        "pose": {"position": [0.3, -0.8, 1.0], "look_at": [0.0, 0.0, 0.0]}}],
+        "cameras": [camera],
         # the point light is off in the coding shots (lights: [])
-        "shots": [{"id": p, "projector": "lcd", "pattern": p, "lights": []} for p in patterns],
-        # max_depth 2: direct light only, so a dark stripe stays dark (no interreflection)
-        "render": {"spp": 16, "max_depth": 2, "seed": 0},
+        "shots": [{"id": p.removesuffix(".yaml"), "projector": "lcd", "pattern": p, "lights": []} for p in patterns],
+        # max_depth 2: direct light only, so a dark stripe stays dark (no interreflection); 64 spp:
+        # a camera pixel straddling a stripe edge decides its bit from enough samples
+        "render": {"spp": spp, "max_depth": 2, "seed": 0},
     }
 
 
 PLANE = {"id": "ground", "shape": "plane", "center": [0, 0, 0], "size": [2.0, 2.0]}
-BALL = {"id": "ball", "shape": "sphere", "center": [0.0, 0.0, 0.12], "radius": 0.12}
+BALL = {"id": "ball", "shape": "sphere", "center": [0.0, 0.0, 0.01], "radius": 0.01}  # 2 cm: half the view
 
 
-def _render(tmp_path_factory, name: str, objects: list[dict], patterns: list[str]) -> dataset.Dataset:
+def _render(tmp_path_factory, name: str, data: dict) -> dataset.Dataset:
     tmp = tmp_path_factory.mktemp(name)
+    (tmp / f"{FULL}.yaml").write_text(yaml.safe_dump({
+        "generator": "graycode", "description": "1-px Gray-code stripes on both axes",
+        "params": {"col_stripe_px": 1, "row_stripe_px": 1, "inverse": True, "references": True}}))
     path = tmp / "scene.yaml"
-    path.write_text(yaml.safe_dump(_scene(objects, patterns), sort_keys=False))
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
     return dataset.load(render_dataset(path, tmp / "out"))
 
 
 @pytest.fixture(scope="module")
-def plane(tmp_path_factory, mitsuba):
-    return _render(tmp_path_factory, "plane", [PLANE], [GRAYCODE, SPECTRUM])
+def sphere_on_plane(tmp_path_factory, mitsuba):
+    return _render(tmp_path_factory, "sphere", _scene([PLANE, BALL], [f"{FULL}.yaml", GRAYCODE]))
 
 
 @pytest.fixture(scope="module")
-def sphere_on_plane(tmp_path_factory, mitsuba):
-    return _render(tmp_path_factory, "sphere", [PLANE, BALL], [GRAYCODE])
+def spectrum_plane(tmp_path_factory, mitsuba):
+    """The colour spectrum on a 32×24 projector (each stripe many camera pixels wide), with the
+    blank (white) pattern as the reference, seen by a 160×120 camera."""
+    camera = {**CAMERA, "intrinsics": {**CAMERA["intrinsics"], "fx": 280.0, "fy": 280.0}}
+    return _render(tmp_path_factory, "spectrum", _scene([PLANE], [SPECTRUM, "blank"], (32, 24), 37.0, camera, 16))
 
 
 # --------------------------------------------------------------------------------------------
@@ -94,9 +108,12 @@ def _lit(ds: dataset.Dataset, cam: str, pid: str = "lcd") -> np.ndarray:
     return np.isfinite(uv).all(axis=-1) & (ds.truth(cam, f"shadow_{pid}") == 255)
 
 
-def _stripe_px(axis: str) -> int:
-    """The finest stripe width of the shipped recipe along ``axis``, read from the YAML itself."""
-    params = yaml.safe_load((ROOT / "patterns" / f"{GRAYCODE}.yaml").read_text())["params"]
+def _stripe_px(pattern: str, axis: str) -> int:
+    """The finest stripe width of the recipe along ``axis``: 1 for the test's own, the shipped
+    recipe's read from its YAML."""
+    if pattern == FULL:
+        return 1
+    params = yaml.safe_load((ROOT / "patterns" / f"{pattern}.yaml").read_text())["params"]
     return int(params.get(f"{axis}_stripe_px") or 1)
 
 
@@ -104,9 +121,9 @@ def _coding_shots(ds: dataset.Dataset, cam: str, pattern: str) -> list[ShotEntry
     return [s for s in ds.shots if s.camera == cam and s.projector and s.projector.pattern == pattern]
 
 
-def decode_graycode(ds: dataset.Dataset, cam: str, axis: str) -> tuple[np.ndarray, int]:
+def decode_graycode(ds: dataset.Dataset, cam: str, axis: str, pattern: str = FULL) -> tuple[np.ndarray, int]:
     """(code (H, W) int64, number of bits) of one axis: bit = regular > inverse, Gray → binary."""
-    shots = [s for s in _coding_shots(ds, cam, GRAYCODE) if s.projector.axis == axis]
+    shots = [s for s in _coding_shots(ds, cam, pattern) if s.projector.axis == axis]
     regular = {s.projector.bit: s for s in shots if not s.projector.inverse}
     inverse = {s.projector.bit: s for s in shots if s.projector.inverse}
     bits = len(regular)
@@ -125,14 +142,15 @@ def decode_graycode(ds: dataset.Dataset, cam: str, axis: str) -> tuple[np.ndarra
     return binary, bits
 
 
-def _correct_fractions(ds: dataset.Dataset, cam: str = "cam") -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """axis → (correct (H, W) bool, evaluated (H, W) bool)."""
+def _correct_fractions(ds: dataset.Dataset, pattern: str = FULL,
+                       cam: str = "cam") -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """axis → (correct (H, W) bool, evaluated (H, W) bool): code == round(u) // stripe (round(v) // stripe)."""
     uv = _projector_uv(ds, cam)
     lit = _lit(ds, cam)
     out = {}
     for k, (axis, size) in enumerate((("col", PW), ("row", PH))):
-        code, bits = decode_graycode(ds, cam, axis)
-        stripe = _stripe_px(axis)
+        code, bits = decode_graycode(ds, cam, axis, pattern)
+        stripe = _stripe_px(pattern, axis)
         assert bits == math.ceil(math.log2(math.ceil(size / stripe)))  # OpenCV's ⌈log2⌉ bits per axis
         truth = np.floor(np.where(lit, uv[..., k], 0.0) + 0.5).astype(np.int64)  # round(u), round(v)
         out[axis] = ((code == truth // stripe) & lit, lit)
@@ -148,32 +166,38 @@ def _report(name: str, fractions: dict) -> str:
 # Gray code
 
 
-def test_graycode_decodes_to_projector_uv_on_a_plane(plane):
-    fractions = _correct_fractions(plane)
-    lit = fractions["col"][1]
-    assert lit.sum() > 0.9 * lit.size  # the projector lights nearly the whole view
-    uv = _projector_uv(plane, "cam")
-    # the view spans most of the projector's columns and rows: the code is not trivially constant
-    assert len(np.unique(np.round(uv[lit, 0]))) >= 20 and len(np.unique(np.round(uv[lit, 1]) // 2)) >= 8
-    for axis, (correct, evaluated) in fractions.items():
-        assert correct.sum() / evaluated.sum() >= MIN_CORRECT, _report("plane", fractions)
-
-
-def test_graycode_decodes_to_projector_uv_on_sphere_on_plane(sphere_on_plane):
+def test_graycode_decodes_to_the_exact_projector_pixel(sphere_on_plane):
+    """The 1-px recipe gives every lit camera pixel its projector pixel: code == round(u), round(v)."""
     ds = sphere_on_plane
     fractions = _correct_fractions(ds)
     objects = ds.truth("cam", "objects")
     lit = fractions["col"][1]
-    ball = lit & (objects == 2)
-    assert ball.sum() > 1000  # the ball is well inside the coded area
+    ball, ground = lit & (objects == 2), lit & (objects == 1)
+    assert ball.sum() > 3000 and ground.sum() > 10000  # the ball is well inside the coded area
     # the ball casts a projector shadow on the plane; those pixels are not evaluated
     shadowed = (objects == 1) & (ds.truth("cam", "shadow_lcd") == 0)
-    assert shadowed.sum() > 300
+    assert shadowed.sum() > 500 and (ds.truth("cam", "mask") > 0).all()
+    # the view spans ~55 columns and ~40 rows of the projector across its centre, where the
+    # binary code of u (v) flips every bit: 511 → 512 (383 → 384)
+    uv = np.floor(_projector_uv(ds, "cam")[lit] + 0.5)
+    assert len(np.unique(uv[:, 0])) >= 50 and len(np.unique(uv[:, 1])) >= 35
+    assert {511, 512} <= set(uv[:, 0].tolist()) and {383, 384} <= set(uv[:, 1].tolist())
+    on = {"all": lit, "plane": ground, "ball": ball}
+    report = " | ".join(_report(name, {a: (c & m, m) for a, (c, _) in fractions.items()}) for name, m in on.items())
+    print(report)
     for axis, (correct, evaluated) in fractions.items():
-        assert correct.sum() / evaluated.sum() >= MIN_CORRECT, _report("sphere-on-plane", fractions)
+        assert correct.sum() / evaluated.sum() >= MIN_CORRECT, report
+        assert (correct & ground).sum() / ground.sum() >= MIN_CORRECT, report
         # on the ball alone (curved, foreshortened: fewer camera pixels per projector pixel)
-        assert (correct & ball).sum() / ball.sum() >= 0.97, _report("ball", {a: (c & ball, ball) for a, (c, _) in
-                                                                             fractions.items()})
+        assert (correct & ball).sum() / ball.sum() >= 0.98, report
+
+
+def test_shipped_graycode_decodes_to_its_stripes(sphere_on_plane):
+    """The shipped recipe: exact round(u) (1-px columns, 10 bits), exact round(v) // 2 (9 bits)."""
+    fractions = _correct_fractions(sphere_on_plane, GRAYCODE)
+    print(_report("shipped", fractions))
+    for axis, (correct, evaluated) in fractions.items():
+        assert correct.sum() / evaluated.sum() >= MIN_CORRECT, _report("shipped", fractions)
 
 
 def _erode(mask: np.ndarray) -> np.ndarray:
@@ -184,14 +208,15 @@ def _erode(mask: np.ndarray) -> np.ndarray:
 def test_graycode_references_give_the_shadow_mask(sphere_on_plane):
     """The white reference is bright where the truth says lit and dark in the projector's shadow."""
     ds = sphere_on_plane
-    prefix = f"cam__{GRAYCODE}"
+    prefix = f"cam__{FULL}"
     white = ds.image(f"{prefix}_white").astype(np.float64).sum(axis=-1)
     black = ds.image(f"{prefix}_black").astype(np.float64).sum(axis=-1)
     lit = _lit(ds, "cam")
     # erode both masks by one pixel: a camera pixel integrates its footprint
     inside, shadow = _erode(lit), _erode(~lit & (ds.truth("cam", "mask") > 0))
     assert (black == 0).all()  # lights off, projector black, direct light only
-    assert (white[inside] > 0.1 * np.median(white[inside])).all()
+    # (measured: at least 0.079 of the median, on the ball where the projector grazes it)
+    assert (white[inside] > 0.05 * np.median(white[inside])).all()
     assert (white[shadow] == 0).all()
 
 
@@ -206,13 +231,14 @@ def _spectrum_levels(i: np.ndarray, n: int, g_max: int = 256) -> np.ndarray:
 
 
 @pytest.mark.parametrize("frame", [f"{SPECTRUM}_col_02", f"{SPECTRUM}_row_01"])
-def test_color_spectrum_colours_match_the_pattern_on_a_plane(plane, frame):
+def test_color_spectrum_colours_match_the_pattern_on_a_plane(spectrum_plane, frame):
+    plane = spectrum_plane
     shot = plane.shot(f"cam__{frame}")
     meta = shot.projector
     assert meta.pattern == SPECTRUM and meta.frame == frame and shot.lights == ()
     axis, level = meta.axis, meta.bit
     n = 2 ** (level + 1) - 1  # level k → n = 2^(k+1) − 1, i = 0 … n: n + 1 equal stripes
-    size, k = (PW, 0) if axis == "col" else (PH, 1)
+    size, k = (32, 0) if axis == "col" else (24, 1)
     uv = _projector_uv(plane, "cam")
     lit = _lit(plane, "cam")
     pixel = np.floor(np.where(lit, uv[..., k], 0.0) + 0.5)  # nearest filter: the projector pixel
@@ -226,7 +252,7 @@ def test_color_spectrum_colours_match_the_pattern_on_a_plane(plane, frame):
     assert interior.sum() > 0.5 * lit.sum() and len(np.unique(stripe[interior])) == n + 1
     S = _spectrum_levels(stripe[interior], n)
     rgb = plane.image(shot.id).astype(np.float64)[interior]
-    white = plane.image(f"cam__{GRAYCODE}_white").astype(np.float64)[interior]
+    white = plane.image("cam__blank").astype(np.float64)[interior]  # the white flood
     # the ratios S_R : S_G : S_B, each channel relative to the pixel's largest
     ratio_err = np.abs(rgb / rgb.max(axis=-1, keepdims=True) - S / S.max(axis=-1, keepdims=True))
     # (measured: 3e-7 — every channel shares the pixel's samples and geometry)

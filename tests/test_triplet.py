@@ -108,11 +108,12 @@ def test_sgbm_agrees_under_speckle_and_fails_without_texture(speckle, tmp_path_f
     share, n = _sgbm_share(speckle, "narrow_lc")
     blank = _render(tmp_path_factory.mktemp("blank"), "blank")
     share_blank, _ = _sgbm_share(blank, "narrow_lc")
-    print(f"SGBM narrow pair: within 1 px {share:.3f} of {n} non-occluded object pixels under speckle, "
+    print(f"SGBM narrow pair: within 1 px {share:.4f} of {n} non-occluded object pixels under speckle, "
           f"{share_blank:.3f} with the blank pattern")
     assert n > 2000
-    assert share >= 0.90
-    assert share_blank < share - 0.2
+    # docs/conventions.md: 97.5 % within 1 px under speckle (measured 0.9748), 9.5 % without texture
+    assert share >= 0.97
+    assert share_blank <= 0.15
     # the benchmark's uniformity mask: the speckle leaves little untextured, the blank pattern much
     for ds, lo, hi in ((speckle, 0.0, 0.3), (blank, 0.6, 1.0)):
         cam = "narrow_center"
