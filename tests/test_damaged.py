@@ -6,8 +6,9 @@ per module; every case damages one file of a copy of it. The matrix is issue 12'
 file, or one whose file the manifest lists and is missing, fails with exactly one
 ``error: DIR/relative/path: …`` line saying what is wrong and how to repair it (status 2; info:
 status 1 with the listing of the bad files, 2 when there is no manifest to list); never a
-traceback. A command that does not read a damaged file (the sha256 of a file is checked when it
-is read, not before) succeeds — the five cases of NOT_READ.
+traceback. The sha256 of a file is checked when it is read, and evaluate and export also check
+every truth layer of the cameras they use, so each of the 44 cases fails cleanly (NOT_READ, the
+cases allowed to succeed, is empty).
 """
 
 from __future__ import annotations
@@ -63,8 +64,7 @@ DAMAGES = {
 # (command, damage) where the command never reads the damaged file and rightly succeeds:
 # evaluate --depth reads neither the normals nor mask.png; no export format of a dataset without
 # a photometric block reads normal_camera.exr, mask.png or objects.png.
-NOT_READ = {("evaluate", "normal_exr_truncated"), ("evaluate", "mask_emptied"),
-            ("export", "normal_exr_truncated"), ("export", "mask_emptied"), ("export", "objects_emptied")}
+NOT_READ: set[tuple[str, str]] = set()  # evaluate and export check every truth layer of what they use
 
 REPAIR = "render it again"
 

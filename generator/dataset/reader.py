@@ -173,6 +173,14 @@ class Dataset:
             more = f" (and {len(gone) - 1} more files)" if len(gone) > 1 else ""
             raise self.file_error(gone[0], f"missing{more}")
 
+    def check_truth(self, camera_ids=None) -> None:
+        """Check (sha256, :meth:`file`) every ground-truth file of ``camera_ids`` (default: every
+        camera): a command that scores or exports a camera's truth refuses a damaged layer of it
+        even when it does not read that layer itself. UserError naming the first bad file."""
+        for cid in self.manifest.truth if camera_ids is None else camera_ids:
+            for rel in self.manifest.layers(cid).values():
+                self.file(rel)
+
     # -- images and truth ------------------------------------------------------------------------
     def image(self, shot_id: str, kind: str = "exr") -> np.ndarray:
         """``exr``: (H, W, 3) float32 linear radiance; ``png``: (H, W, 3) uint16 delivered image

@@ -38,6 +38,7 @@ class Reference:
         if camera not in self.ds.cameras:
             raise UserError(f"no camera {camera!r}{did_you_mean(camera, cams)}; cameras: {', '.join(cams)}",
                             path="--camera")
+        self.ds.check_truth([camera])  # every truth layer of the scored camera is intact
         self.camera_id = camera
         self.camera = self.ds.cameras[camera]
         self._truth: dict[tuple[str, str], np.ndarray] = {}

@@ -71,6 +71,7 @@ def export(dataset: str | Path | Dataset, fmt: str, options: ExportOptions = Exp
     if not ds.manifest.complete:
         raise UserError("the dataset is incomplete: run render again to finish it", file=str(ds.root))
     ds.check_files()  # a missing file is named before anything is written; a damaged one when read
+    ds.check_truth()  # the truth the exports are made from is intact, every layer of it
     final = Path(out) if out is not None else ds.root / "exports" / fmt
     final.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale(final)
