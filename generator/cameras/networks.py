@@ -278,9 +278,29 @@ def distance_sweep(target, direction, distances: Sequence[float] = SEED_TABLE1_S
 
 @dataclass(frozen=True)
 class PanoramaPlan:
-    """A "one panorama each step" plan ([W] Section 3.1, Table 3) for a roughly round object.
+    """A "one panorama each step" plan ([W] Section 3.1, Table 3) for a roughly round object,
+    made by :func:`panorama_steps`.
 
     Lengths in metres, angles in degrees.
+
+    How it is realised here:
+
+    - **distance**: ``Z = sqrt(f·B·σ_Z/(σ_d·p))`` with B = ``step`` (the requested step); the
+      stations stand at horizontal distance Z from the object's vertical axis through
+      ``center``. [W]: "the distance to the object should always be applied to the surface with
+      the most depth" — every visible surface point is nearer than Z, so meets σ_Z.
+    - **step**: the imaged surface width is ``min(Z·width_px/f_px, object_width)``; the step is
+      at most ``max_step_fraction`` (20 %) of it. For a translation the ~80 % overlap rule is the
+      same bound (overlap = 1 − step/width). A requested step above the bound is reduced (the
+      seed: "Smaller step size if necessary") while Z stays: then stations ``k`` steps apart
+      have baseline ≥ B (reported as ``pair_gap_for_sigma_z``).
+    - **rings**: ``rings`` rings at ``ring_heights`` (relative to the centre; default evenly
+      from −h/2 to +h/2 of ``object_height``); ``n = ceil(2π·Z/step)`` stations per ring, so the
+      chord between neighbours is ≤ the step; every other ring is staggered by half a step.
+    - **panorama**: at each station, images on a yaw × pitch grid (``panorama_overlap`` between
+      neighbouring images, "very slight overlap") cover the object's angular extent: horizontal
+      ±asin(r/Z) with r = object_width/2, vertical from the object's bottom to its top seen at
+      distance Z − r.
     """
 
     sigma_z_m: float
@@ -363,24 +383,7 @@ def panorama_steps(sigma_z: float, focal_mm: float, pixel_pitch_um: float, step:
     occluded parts are visible in at least 3 images ... Acquire at different heights at each
     station ... E.g. multiple rings for surrounding acquisition".
 
-    How it is realised here:
-
-    - **distance**: ``Z = sqrt(f·B·σ_Z/(σ_d·p))`` with B = ``step`` (the requested step); the
-      stations stand at horizontal distance Z from the object's vertical axis through
-      ``center``. [W]: "the distance to the object should always be applied to the surface with
-      the most depth" — every visible surface point is nearer than Z, so meets σ_Z.
-    - **step**: the imaged surface width is ``min(Z·width_px/f_px, object_width)``; the step is
-      at most ``max_step_fraction`` (20 %) of it. For a translation the ~80 % overlap rule is the
-      same bound (overlap = 1 − step/width). A requested step above the bound is reduced (the
-      seed: "Smaller step size if necessary") while Z stays: then stations ``k`` steps apart
-      have baseline ≥ B (reported as ``pair_gap_for_sigma_z``).
-    - **rings**: ``rings`` rings at ``ring_heights`` (relative to the centre; default evenly
-      from −h/2 to +h/2 of ``object_height``); ``n = ceil(2π·Z/step)`` stations per ring, so the
-      chord between neighbours is ≤ the step; every other ring is staggered by half a step.
-    - **panorama**: at each station, images on a yaw × pitch grid (``panorama_overlap`` between
-      neighbouring images, "very slight overlap") cover the object's angular extent: horizontal
-      ±asin(r/Z) with r = object_width/2, vertical from the object's bottom to its top seen at
-      distance Z − r.
+    How each rule is realised: :class:`PanoramaPlan`.
 
     Parameters
     ----------
@@ -420,12 +423,7 @@ def panorama_steps(sigma_z: float, focal_mm: float, pixel_pitch_um: float, step:
         With ``.cameras`` (PinholeCamera, K from f/p with the principal point at the image
         centre) and ``.to_text()``.
     """
-    if not rings >= 1:
-        raise UserError(f"rings must be >= 1, got {rings}")
-    if not object_width > 0:
-        raise UserError(f"object_width must be > 0, got {object_width}")
-    if not 0 < max_step_fraction <= 1:
-        raise UserError(f"max_step_fraction must be in (0, 1], got {max_step_fraction}")
+    _check_panorama(rings, object_width, max_step_fraction)
     Z = panorama_distance(sigma_z, focal_mm, pixel_pitch_um, step, sigma_d_px)
     r = 0.5 * object_width
     h_obj = object_width if object_height is None else float(object_height)
@@ -434,16 +432,47 @@ def panorama_steps(sigma_z: float, focal_mm: float, pixel_pitch_um: float, step:
                         f"(radius {r:.4g} m); ask for a larger step or sigma_z, or a longer focal length")
     heights = _ring_heights(rings, h_obj, ring_heights)
     K = _intrinsics(focal_mm, pixel_pitch_um, resolution)
-    width, height = int(resolution[0]), int(resolution[1])
-    f_px = float(K[0, 0])
-    footprint = Z * width / f_px
+    footprint, imaged, max_step, notes = _step_bound(Z, K, int(resolution[0]), object_width, step, max_step_fraction)
+    n_ring, chord, gap = _ring_spacing(Z, step, min(step, max_step), notes)
+    cams, per_ring = _panorama_cameras(K, resolution, center, heights, Z, r, h_obj, n_ring, panorama_overlap,
+                                       start_azimuth_deg, stagger, prefix, notes)
+    return PanoramaPlan(
+        sigma_z_m=float(sigma_z), focal_mm=float(focal_mm), pixel_pitch_um=float(pixel_pitch_um),
+        sigma_d_px=float(sigma_d_px), step_requested_m=float(step), distance_m=Z,
+        footprint_width_m=footprint, imaged_width_m=imaged, max_step_m=max_step, step_m=chord,
+        overlap=1.0 - chord / imaged, pair_gap_for_sigma_z=gap, stations_per_ring=n_ring,
+        ring_heights_m=heights, images_per_panorama=tuple(per_ring), cameras=tuple(cams), notes=tuple(notes),
+    )
+
+
+def _check_panorama(rings: int, object_width: float, max_step_fraction: float) -> None:
+    if not rings >= 1:
+        raise UserError(f"rings must be >= 1, got {rings}")
+    if not object_width > 0:
+        raise UserError(f"object_width must be > 0, got {object_width}")
+    if not 0 < max_step_fraction <= 1:
+        raise UserError(f"max_step_fraction must be in (0, 1], got {max_step_fraction}")
+
+
+def _step_bound(Z: float, K: np.ndarray, width: int, object_width: float, step: float,
+                max_step_fraction: float) -> tuple[float, float, float, list[str]]:
+    """[W]'s step rule: (footprint width, imaged width, largest step (metres), notes)."""
+    footprint = Z * width / float(K[0, 0])
     imaged = min(footprint, object_width)
     max_step = max_step_fraction * imaged
     notes = []
     if step > max_step:
         notes.append(f"requested step {step * 1e3:.4g} mm exceeds 20 % of the imaged width; reduced to "
                      f"{max_step * 1e3:.4g} mm (Z kept from the requested step)")
-    n_ring, chord, gap = _ring_spacing(Z, step, min(step, max_step), notes)
+    return footprint, imaged, max_step, notes
+
+
+def _panorama_cameras(K, resolution, center, heights, Z, r, h_obj, n_ring, panorama_overlap, start_azimuth_deg,
+                      stagger, prefix, notes) -> tuple[list[PinholeCamera], list[int]]:
+    """The cameras of every ring's panoramas (ring by ring, station by station) and the images
+    per panorama of each ring; appends a note for each ring that needs several images."""
+    width, height = int(resolution[0]), int(resolution[1])
+    f_px = float(K[0, 0])
     fov = (2.0 * math.atan(width / (2.0 * f_px)), 2.0 * math.atan(height / (2.0 * f_px)))
     c = np.asarray(center, dtype=float).reshape(3)
     per_ring: list[int] = []
@@ -456,13 +485,7 @@ def panorama_steps(sigma_z: float, focal_mm: float, pixel_pitch_um: float, step:
         stagger_k = 0.5 * (k % 2) if stagger else 0.0
         poses += _ring_poses(c, hk, Z, n_ring, math.radians(start_azimuth_deg), stagger_k, yaws, pitches)
     cams = [PinholeCamera(cid, width, height, K.copy(), R, C) for cid, (R, C) in zip(_ids(prefix, len(poses)), poses)]
-    return PanoramaPlan(
-        sigma_z_m=float(sigma_z), focal_mm=float(focal_mm), pixel_pitch_um=float(pixel_pitch_um),
-        sigma_d_px=float(sigma_d_px), step_requested_m=float(step), distance_m=Z,
-        footprint_width_m=footprint, imaged_width_m=imaged, max_step_m=max_step, step_m=chord,
-        overlap=1.0 - chord / imaged, pair_gap_for_sigma_z=gap, stations_per_ring=n_ring,
-        ring_heights_m=heights, images_per_panorama=tuple(per_ring), cameras=tuple(cams), notes=tuple(notes),
-    )
+    return cams, per_ring
 
 
 def _ring_heights(rings: int, object_height: float, ring_heights: Sequence[float] | None) -> tuple[float, ...]:
