@@ -19,7 +19,8 @@ from functools import cached_property
 import numpy as np
 from scipy.spatial import cKDTree
 
-from generator.scene.geometry import MeshGeometry, RectangleGeometry, SphereGeometry
+from generator.evaluate.prism import PolygonDistance, prism_distance
+from generator.scene.geometry import MeshGeometry, PrismGeometry, RectangleGeometry, SphereGeometry
 
 # --------------------------------------------------------------------------------------------
 # Closest point on triangles (Ericson, Real-Time Collision Detection, §5.1.5), vectorised
@@ -203,6 +204,7 @@ class TriangleMeshDistance:
     PIECES = 150_000  # samples per mesh beyond 2 per face: ~10 MB of tree; see docs/metrics.md
     K0 = 8  # the first k of the search
     CHUNK = 8192  # query points per batch (bounds the memory of the refinement)
+    MAX_PAIRS = 1 << 20  # point–candidate pairs per round at most (about 400 MB of temporaries)
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, pieces_per_mesh: int = PIECES,
                  merged: bool = False):
@@ -327,45 +329,67 @@ class TriangleMeshDistance:
 
     def _query_chunk(self, p, best_d2, best_q, best_face, stop: float | None = None) -> None:
         """The search of the class docstring on one batch; updates the three outputs in place.
-        ``stop``: a point is done once a triangle within that distance is found."""
+        ``stop``: a point is done once a triangle within that distance is found. A round whose
+        point–candidate pairs exceed MAX_PAIRS runs in slices of its points, so that memory stays
+        bounded when k grows (a mesh of long slivers has a large cover h, and needs large k)."""
         n_pieces = self.n_pieces
         k = min(self.K0, n_pieces)
         seen = 0  # pieces 0 .. seen-1 of each point's list are refined already
         todo = np.arange(len(p))
         while len(todo):
-            dist, nn = self._tree.query(p[todo], k=k, workers=-1)
-            dist, nn = dist.reshape(len(todo), k), nn.reshape(len(todo), k)
-            tri = np.sort(self._parent[nn[:, seen:]], axis=1)
-            fresh = np.ones(tri.shape, dtype=bool)
-            fresh[:, 1:] = tri[:, 1:] != tri[:, :-1]  # each triangle once per point and round
-            rows, cols = np.nonzero(fresh)
-            f = tri[rows, cols].astype(np.int64)
-            pp = p[todo[rows]]
-            q, _ = closest_point_on_triangles(pp, self.a[f], self.b[f], self.c[f])
-            d2 = dot_rows(pp - q, pp - q)
-            row_min = np.full(len(todo), np.inf)
-            np.minimum.at(row_min, rows, d2)
-            better = row_min < best_d2[todo]
-            if better.any():
-                win = np.flatnonzero((d2 == row_min[rows]) & better[rows])
-                win = win[np.r_[True, rows[win][1:] != rows[win][:-1]]]  # the first pair of a row
-                target = todo[rows[win]]
-                best_d2[target] = d2[win]
-                best_q[target] = q[win]
-                best_face[target] = f[win]
+            step = max(1, self.MAX_PAIRS // k)
+            todo = np.concatenate([sub[self._round(p, sub, k, seen, best_d2, best_q, best_face, stop)]
+                                   for sub in (todo[i:i + step] for i in range(0, len(todo), step))])
             if k == n_pieces:
                 break
-            # no triangle without a piece among the k nearest lies closer than s_k − h
-            bound = np.maximum(dist[:, -1] - self.cover, 0.0) ** 2
-            going = bound < best_d2[todo]
-            if stop is not None:
-                going &= ~(np.sqrt(best_d2[todo]) <= stop)
-            todo = todo[going]
             seen, k = k, min(4 * k, n_pieces)
+
+    def _round(self, p, todo, k: int, seen: int, best_d2, best_q, best_face, stop: float | None) -> np.ndarray:
+        """One round of the search for the points ``todo``: the exact distances to the triangles
+        of their k nearest samples (beyond the ``seen`` refined before); (len(todo),) bool, the
+        points that need another round."""
+        dist, nn = self._tree.query(p[todo], k=k, workers=-1)
+        dist, nn = dist.reshape(len(todo), k), nn.reshape(len(todo), k)
+        tri = np.sort(self._parent[nn[:, seen:]], axis=1)
+        del nn
+        fresh = np.ones(tri.shape, dtype=bool)
+        fresh[:, 1:] = tri[:, 1:] != tri[:, :-1]  # each triangle once per point and round
+        rows, cols = np.nonzero(fresh)
+        f = tri[rows, cols].astype(np.int64)
+        del tri, fresh, cols
+        pp = p[todo[rows]]
+        q, _ = closest_point_on_triangles(pp, self.a[f], self.b[f], self.c[f])
+        d2 = dot_rows(pp - q, pp - q)
+        del pp
+        row_min = np.full(len(todo), np.inf)
+        np.minimum.at(row_min, rows, d2)
+        better = row_min < best_d2[todo]
+        if better.any():
+            win = np.flatnonzero((d2 == row_min[rows]) & better[rows])
+            win = win[np.r_[True, rows[win][1:] != rows[win][:-1]]]  # the first pair of a row
+            target = todo[rows[win]]
+            best_d2[target] = d2[win]
+            best_q[target] = q[win]
+            best_face[target] = f[win]
+        # no triangle without a piece among the k nearest lies closer than s_k − h
+        bound = np.maximum(dist[:, -1] - self.cover, 0.0) ** 2
+        going = bound < best_d2[todo]
+        if stop is not None:
+            going &= ~(np.sqrt(best_d2[todo]) <= stop)
+        return going
 
 
 # --------------------------------------------------------------------------------------------
 # The union of a scene's exact surfaces
+
+
+def _prism(geom: PrismGeometry, profile: PolygonDistance, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance and closest point (world) of a prism (generator.evaluate.prism)."""
+    A, t = geom.to_world[:3, :3], geom.to_world[:3, 3]
+    scale = float(np.cbrt(abs(np.linalg.det(A))))
+    R = A / scale  # a rotation: the articles are scaled uniformly, if at all
+    d, q = prism_distance(profile, geom.half_width, ((p - t) @ R) / scale)
+    return d * scale, (q * scale) @ R.T + t
 
 
 def _sphere_distance(geom, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -438,7 +462,10 @@ class ExactSurface:
         if not self.geometries:
             raise ValueError("no geometry")
         self._mesh = {i: TriangleMeshDistance(g.mesh.vertices, g.mesh.faces)
-                      for i, g in enumerate(self.geometries) if isinstance(g, MeshGeometry)}
+                      for i, g in enumerate(self.geometries)
+                      if isinstance(g, MeshGeometry) and not isinstance(g, PrismGeometry)}
+        self._profiles = {i: PolygonDistance(g.profile) for i, g in enumerate(self.geometries)
+                          if isinstance(g, PrismGeometry)}
 
     def _kind(self, geom):
         for cls, row in self.kinds().items():
@@ -449,6 +476,7 @@ class ExactSurface:
     @staticmethod
     def kinds() -> dict:
         return {
+            PrismGeometry: (None, _mesh_area, lambda g, n, rng: _sample_triangles(_mesh_triangles(g.mesh), n, rng)),
             SphereGeometry: (_sphere_distance, _sphere_area, _sample_sphere),
             RectangleGeometry: (_rectangle_distance, _rectangle_area, _sample_rectangle),
             MeshGeometry: (None, _mesh_area, lambda g, n, rng: _sample_triangles(_mesh_triangles(g.mesh), n, rng)),
@@ -478,6 +506,8 @@ class ExactSurface:
                 q = np.zeros((len(p), 3))
                 if len(sel):
                     d[sel], q[sel], _ = mesh.query(p[sel], upper=best[sel])
+            elif i in self._profiles:
+                d, q = _prism(geom, self._profiles[i], p)
             else:
                 d, q = self._kind(geom)[0](geom, p)
             better = np.abs(d) < best

@@ -71,6 +71,18 @@ class MeshGeometry:
     mesh: trimesh.Trimesh
 
 
+@dataclass(frozen=True, eq=False)
+class PrismGeometry(MeshGeometry):
+    """A mesh that is a prism: the closed polygon ``profile`` ((K, 2) local x, z) extruded over
+    local y in [−half_width, half_width], placed by ``to_world`` (4×4, a rotation times a uniform
+    scale, then a translation). The test articles are prisms; the evaluator measures distances
+    to them from the profile (generator.evaluate.prism), exactly, however many columns it has."""
+
+    profile: np.ndarray
+    half_width: float
+    to_world: np.ndarray
+
+
 Geometry = SphereGeometry | RectangleGeometry | MeshGeometry
 
 
@@ -135,23 +147,35 @@ def _torus(obj: Torus, scene_dir: Path | None) -> Geometry:
     return _placed(obj, local, obj.center)
 
 
+def _article(obj, local: trimesh.Trimesh) -> Geometry:
+    """A test article's mesh as a prism: its profile is the outline of its front wall (y = −W/2),
+    the top's columns left to right, then the bottom's two corners."""
+    placed = _placed(obj, local, obj.position)
+    v = np.asarray(local.vertices)
+    front = v[v[:, 1] == v[:, 1].min()]
+    top = front[front[:, 2] > 0]
+    top = top[np.argsort(top[:, 0], kind="stable")]
+    x0, x1 = float(front[:, 0].min()), float(front[:, 0].max())
+    profile = np.vstack([top[:, [0, 2]], [[x1, 0.0], [x0, 0.0]]])
+    M = _shapes().transform_matrix(position=obj.position, rotation=obj.rotation, scale=getattr(obj, "scale", 1.0))
+    return PrismGeometry(placed.mesh, profile, float(-v[:, 1].min()), M)
+
+
 def _gentle_sine(obj: GentleSine, scene_dir: Path | None) -> Geometry:
-    local = _shapes().gentle_sine_mesh(length=obj.length, width=obj.width, base_height=obj.base_height,
-                                       amplitude=obj.amplitude, periods=obj.periods, samples=obj.samples,
-                                       **obj.finish)
-    return _placed(obj, local, obj.position)
+    return _article(obj, _shapes().gentle_sine_mesh(length=obj.length, width=obj.width, base_height=obj.base_height,
+                                                    amplitude=obj.amplitude, periods=obj.periods,
+                                                    samples=obj.samples, **obj.finish))
 
 
 def _protruding_sine(obj: ProtrudingSine, scene_dir: Path | None) -> Geometry:
-    local = _shapes().protruding_sine_mesh(length=obj.length, width=obj.width, base_height=obj.base_height,
-                                           period=obj.period, amplitude=obj.amplitude, samples=obj.samples,
-                                           **obj.finish)
-    return _placed(obj, local, obj.position)
+    return _article(obj, _shapes().protruding_sine_mesh(length=obj.length, width=obj.width,
+                                                        base_height=obj.base_height, period=obj.period,
+                                                        amplitude=obj.amplitude, samples=obj.samples, **obj.finish))
 
 
 def _angular_planes(obj: AngularPlanes, scene_dir: Path | None) -> Geometry:
-    local = _shapes().angular_planes_mesh(length=obj.length, width=obj.width, profile=obj.profile, **obj.finish)
-    return _placed(obj, local, obj.position)
+    return _article(obj, _shapes().angular_planes_mesh(length=obj.length, width=obj.width, profile=obj.profile,
+                                                       **obj.finish))
 
 
 def _mesh_file(obj: MeshFile, scene_dir: Path | None) -> Geometry:
