@@ -41,9 +41,20 @@ def apply_overrides(scene: cfg.Scene, overrides: Overrides) -> cfg.Scene:
         return scene
     if not 0 < s <= 8:
         raise UserError(f"must be within (0, 8], got {s}", path="--resolution-scale")
-    return replace(scene, cameras=tuple(replace(c, intrinsics=_scaled(c.intrinsics, s)) for c in scene.cameras),
-                   acquisition=tuple(replace(b, intrinsics=_scaled(b.intrinsics, s)) if b.intrinsics is not None
-                                     else _scaled_resolution(b, s) for b in scene.acquisition))
+    return replace(scene, cameras=tuple(replace(c, intrinsics=_scaled(c.intrinsics, s),
+                                                sensor=_scaled_sensor(c.sensor, s)) for c in scene.cameras),
+                   acquisition=tuple(replace(b, intrinsics=_scaled(b.intrinsics, s), sensor=_scaled_sensor(b.sensor, s))
+                                     if b.intrinsics is not None else _scaled_resolution(b, s)
+                                     for b in scene.acquisition))
+
+
+def _scaled_sensor(sensor, s: float):
+    """The sensor of the resampled image: s times as many pixels per side, each 1/s as large, so the
+    lens's diffraction blur (fixed in micrometres) covers s times as many pixels."""
+    if sensor.diffraction is None:
+        return sensor
+    return replace(sensor, diffraction=replace(sensor.diffraction,
+                                               pixel_pitch_um=sensor.diffraction.pixel_pitch_um / s))
 
 
 def _scaled(intrinsics: cfg.Intrinsics, s: float) -> cfg.Intrinsics:
@@ -58,4 +69,4 @@ def _scaled(intrinsics: cfg.Intrinsics, s: float) -> cfg.Intrinsics:
 def _scaled_resolution(block, s: float):
     """A block that derives K from a sensor (resolution, pitch): its stations stay as planned
     for the full sensor; only the images are resampled."""
-    return replace(block, preview_scale=block.preview_scale * s)
+    return replace(block, preview_scale=block.preview_scale * s, sensor=_scaled_sensor(block.sensor, s))

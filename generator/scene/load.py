@@ -15,6 +15,7 @@ from generator.scene.blocks import ShotConfig
 from generator.scene.model import Scene
 from generator.scene.objects import MeshFile
 from generator.scene.patterns.load import is_file_reference
+from generator.scene.realism import apply_realism
 from generator.scene.schema import parse_dataclass, to_plain
 from generator.scene.yaml_io import dump_yaml, read_yaml
 
@@ -24,9 +25,11 @@ VARIANTS_SECTION = "variants"
 
 def scene_from_data(data: Any, file: str | None = None) -> Scene:
     """Validate plain data (a parsed YAML document) into a Scene with explicit intrinsics.
-    A top-level ``variants:`` section (a variant grid, read by ``--variants``) is left aside."""
+    A top-level ``variants:`` section (a variant grid, read by ``--variants``) is left aside; a
+    ``realism:`` key is expanded into the values it stands for (generator.scene.realism)."""
     if isinstance(data, dict) and VARIANTS_SECTION in data:
         data = {k: v for k, v in data.items() if k != VARIANTS_SECTION}
+    data = apply_realism(data, file)
     try:
         scene = parse_dataclass(Scene, data, "")
     except UserError as exc:

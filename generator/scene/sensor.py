@@ -84,7 +84,8 @@ class Diffraction:
 
     # The working f-number N (the aperture the image is taken at), within [0.7, 64].
     f_number: float
-    # The sensor's pixel pitch in micrometres, within (0, 50]: the OTF's cut-off is p / (λ N) cycles per pixel.
+    # The sensor's pixel pitch in micrometres, within (0, 1000]: the OTF's cut-off is p / (λ N) cycles per
+    # pixel. A --resolution-scale s renders pixels of p / s (the same lens on fewer, larger pixels).
     pixel_pitch_um: float
     # Effective wavelength of each channel (R, G, B), nanometres, within [350, 1100].
     wavelengths_nm: tuple[float, float, float] = (610.0, 540.0, 465.0)
@@ -92,8 +93,8 @@ class Diffraction:
     def _check(self, fail) -> None:
         if not 0.7 <= self.f_number <= 64:
             fail("f_number", f"must be within [0.7, 64], got {self.f_number}")
-        if not 0 < self.pixel_pitch_um <= 50:
-            fail("pixel_pitch_um", f"must be within (0, 50] micrometres, got {self.pixel_pitch_um}")
+        if not 0 < self.pixel_pitch_um <= 1000:
+            fail("pixel_pitch_um", f"must be within (0, 1000] micrometres, got {self.pixel_pitch_um}")
         for i, lam in enumerate(self.wavelengths_nm):
             if not 350 <= lam <= 1100:
                 fail(f"wavelengths_nm[{i}]", f"must be within [350, 1100] nm, got {lam}")
