@@ -27,7 +27,17 @@ from pathlib import Path
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import match_pair, print_result, study_parser, text_table, write_disparity  # noqa: E402
+from common import (  # noqa: E402
+    equivalent_disparity,
+    match_pair,
+    out_folder,
+    print_result,
+    study_parser,
+    text_table,
+    triangulate_delivered,
+    with_realism,
+    write_disparity,
+)
 
 from generator import api  # noqa: E402
 
@@ -76,17 +86,20 @@ def scene(scale: float, angles: list[float]) -> dict:
     }
 
 
-def run(out: str | Path, scale: float = 0.15, angles: list[float] | None = None, spp: int = 16) -> dict:
+def run(out: str | Path, scale: float = 0.15, angles: list[float] | None = None, spp: int = 16,
+        realistic: bool = False) -> dict:
     """Render, match, score; returns {"rows": [row per partner], "text": the table}."""
     out = Path(out)
     angles = angles or [p[1] for p in PAPER]
     out.mkdir(parents=True, exist_ok=True)
     path = out / "scene.yaml"
-    path.write_text(yaml.safe_dump(scene(scale, angles), sort_keys=False))
+    path.write_text(yaml.safe_dump(with_realism(scene(scale, angles), realistic), sort_keys=False))
     ds = api.render(path, out / "dataset", resolution_scale=scale, spp=spp, report=False)
     pairs = list(ds.manifest.pairs)
     for pair in pairs:
-        write_disparity(ds.root / "results", pair, match_pair(ds, pair))
+        # triangulated with the delivered calibration, scored in the pair's exact disparity convention
+        points = triangulate_delivered(ds, pair, match_pair(ds, pair))
+        write_disparity(ds.root / "results", pair, equivalent_disparity(ds, pair, points))
     keys = ("range.std", "range.mean", "range.outliers", "range.n")
     metrics = [f"precision.masks.object:{o}.{k}" for o in OBJECTS for k in keys]
     scores = api.evaluate_batch(ds.root, metrics=metrics, plots=["sigma_range:angle_deg", "outliers:angle_deg"],
@@ -143,7 +156,8 @@ WHY = """Where and why the figures differ:
 
 def main(argv=None) -> int:
     args = study_parser(__doc__, 0.15, "1360×904", "acquisition-baseline").parse_args(argv)
-    return print_result(run(args.out, args.scale, spp=args.spp))
+    return print_result(run(out_folder(args, "acquisition-baseline"), args.scale, spp=args.spp,
+                            realistic=args.realistic))
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import match_pair, print_result, study_parser, text_table, write_disparity  # noqa: E402
+from common import match_pair, out_folder, print_result, study_parser, text_table, with_realism, write_disparity  # noqa: E402
 
 from generator import api  # noqa: E402
 
@@ -77,13 +77,14 @@ def scene(scale: float, distances: list[float]) -> dict:
     }
 
 
-def run(out: str | Path, scale: float = 0.1, distances: list[float] | None = None, spp: int = 16) -> dict:
+def run(out: str | Path, scale: float = 0.1, distances: list[float] | None = None, spp: int = 16,
+        realistic: bool = False) -> dict:
     """Render, match, score; returns {"rows": {object: [row per distance]}, "text": the tables}."""
     out = Path(out)
     distances = distances or PAPER["ball"]["D"]
     out.mkdir(parents=True, exist_ok=True)
     path = out / "scene.yaml"
-    path.write_text(yaml.safe_dump(scene(scale, distances), sort_keys=False))
+    path.write_text(yaml.safe_dump(with_realism(scene(scale, distances), realistic), sort_keys=False))
     ds = api.render(path, out / "dataset", resolution_scale=scale, spp=spp, report=False)
     pairs = list(ds.manifest.pairs)
     for pair in pairs:
@@ -157,7 +158,8 @@ WHY = """Where and why the figures differ:
 
 def main(argv=None) -> int:
     args = study_parser(__doc__, 0.1, "2448×2048", "acquisition-distance").parse_args(argv)
-    return print_result(run(args.out, args.scale, spp=args.spp))
+    return print_result(run(out_folder(args, "acquisition-distance"), args.scale, spp=args.spp,
+                            realistic=args.realistic))
 
 
 if __name__ == "__main__":

@@ -76,6 +76,75 @@ def match_pair(ds: Dataset, pair: str, index: int = 0, block: int = BLOCK) -> np
     return sgbm(im0, im1, lo, n, block)
 
 
+def _source_of(ds: Dataset, rectified: str, sources) -> str:
+    """The original camera a rectified camera was made from: the one at its (exact) centre."""
+    C = ds.true_camera(rectified).C
+    return min(sources, key=lambda s: float(np.linalg.norm(ds.true_camera(s).C - C)))
+
+
+def triangulate_delivered(ds: Dataset, pair: str, disparity: np.ndarray) -> np.ndarray:
+    """(H, W, 3) world points of a rectified pair's matches, triangulated as a laboratory does:
+    with the calibration it was delivered (``cameras/<id>.json``), not the exact one; NaN where
+    no match.
+
+    The matcher's correspondence (x0 in cam0, x0 − d along the pair's axis in cam1) is a
+    correspondence of the original images, which the rectified images were made from with the
+    exact cameras: each rectified pixel is carried to its original camera's pixel along the exact
+    ray, undistorted with the delivered distortion, turned into a ray of the delivered camera, and
+    the two rays are intersected (the midpoint of their closest approach). With an exact
+    calibration these are the rectified pair's depth-from-disparity points (to rounding)."""
+    entry = ds.manifest.pairs[pair]
+    h, w = disparity.shape
+    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
+    ok = np.isfinite(disparity)
+    x0 = np.stack([u[ok], v[ok]], axis=1)
+    x1 = x0.copy()
+    x1[:, 0 if entry.axis == "horizontal" else 1] -= disparity[ok]
+    rays = []
+    for cam, x in ((entry.cam0, x0), (entry.cam1, x1)):
+        rect = ds.true_camera(cam)
+        source = _source_of(ds, cam, entry.sources)
+        exact, delivered = ds.true_camera(source), ds.camera(source)
+        d_world = np.hstack([x, np.ones((len(x), 1))]) @ np.linalg.inv(rect.K).T @ rect.R  # R_rᵀ K_r⁻¹ x
+        pixels = exact.project(rect.C + d_world)  # the original image's pixel (same centre, any depth)
+        rays.append((delivered.C, _delivered_rays(delivered, pixels)))
+    (c0, r0), (c1, r1) = rays
+    # closest approach of c0 + s·r0 and c1 + t·r1
+    b = c1 - c0
+    a00, a01, a11 = (r0 * r0).sum(1), (r0 * r1).sum(1), (r1 * r1).sum(1)
+    b0, b1 = r0 @ b, r1 @ b
+    det = a00 * a11 - a01 ** 2
+    s_ = (b0 * a11 - b1 * a01) / det
+    t_ = (b0 * a01 - b1 * a00) / det
+    X = 0.5 * ((c0 + s_[:, None] * r0) + (c1 + t_[:, None] * r1))
+    out = np.full((h, w, 3), np.nan)
+    out[ok] = X
+    return out
+
+
+def _delivered_rays(cam, pixels: np.ndarray) -> np.ndarray:
+    """World directions of the delivered camera's rays through ``pixels`` (its distortion removed)."""
+    from generator.cameras.distortion import pixels_to_normalised, undistort_points
+
+    xy = pixels_to_normalised(pixels, cam.K)
+    if cam.distortion is not None and any(cam.distortion):
+        xy = undistort_points(xy, cam.distortion)
+    return np.hstack([xy, np.ones((len(xy), 1))]) @ cam.R
+
+
+def equivalent_disparity(ds: Dataset, pair: str, points: np.ndarray) -> np.ndarray:
+    """The disparity in the rectified pair's exact convention whose depth along cam0's exact ray is
+    the depth of ``points`` (H, W, 3) in the exact rectified cam0 (NaN where none): how a result
+    triangulated with the delivered calibration is scored as a disparity map."""
+    entry = ds.manifest.pairs[pair]
+    cam = ds.true_camera(entry.cam0)
+    z = (points - cam.C) @ cam.R[2]
+    a = 0 if entry.axis == "horizontal" else 1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        d = cam.K[a, a] * entry.baseline / z - entry.doffs
+    return np.where(np.isfinite(d) & (z > 0), d, np.nan)
+
+
 def write_disparity(results: str | Path, name: str, disparity: np.ndarray) -> Path:
     """``results/disparity/<name>.pfm``, Middlebury's convention (inf = no value)."""
     path = Path(results) / "disparity" / f"{name}.pfm"
@@ -97,12 +166,27 @@ def text_table(header: list[str], rows: list[list], digits: int = 3) -> str:
 
 
 def study_parser(doc: str, scale: float, cameras: str, name: str) -> argparse.ArgumentParser:
-    """The options every study takes: --scale (of ``cameras``, e.g. "2448×2048"), --spp, --out."""
+    """The options every study takes: --scale (of ``cameras``, e.g. "2448×2048"), --spp, --out,
+    --realistic."""
     ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scale", type=float, default=scale, help=f"image scale of the {cameras} cameras ({scale})")
     ap.add_argument("--spp", type=int, default=16)
-    ap.add_argument("--out", default=str(ROOT / "renders" / f"study-{name}"))
+    ap.add_argument("--realistic", action="store_true",
+                    help="render the study's scene with realism: realistic (delivered calibration, sensor, "
+                         "diffraction, subsurface plaster, print finish, projector defocus; docs/conventions.md)")
+    ap.add_argument("--out", default=None, help=f"output folder (renders/study-{name}[-realistic])")
     return ap
+
+
+def out_folder(args, name: str) -> Path:
+    """The study's output folder: --out, else renders/study-<name> (-realistic with --realistic)."""
+    return Path(args.out) if args.out else ROOT / "renders" / (f"study-{name}" + ("-realistic" if args.realistic
+                                                                                  else ""))
+
+
+def with_realism(scene: dict, realistic: bool) -> dict:
+    """The study's scene with ``realism: realistic`` when asked (generator.scene.realism)."""
+    return {**scene, "realism": "realistic"} if realistic else scene
 
 
 def print_result(result: dict) -> int:

@@ -33,11 +33,10 @@ import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import match_pair, print_result, study_parser, text_table  # noqa: E402
+from common import match_pair, out_folder, print_result, study_parser, text_table, triangulate_delivered, with_realism  # noqa: E402
 
 from generator import api, io  # noqa: E402
 from generator.cameras.pairs import pair_geometry  # noqa: E402
-from generator.cameras.rectify import depth_from_disparity  # noqa: E402
 from generator.evaluate.settings import Settings  # noqa: E402
 
 SEED = "../shared/seeds/003_3652eebd62fafd59.txt, Tables 2 and 3 (50th percentiles)"
@@ -108,14 +107,13 @@ def scene(scale: float, angles) -> dict:
 
 
 def article_cloud(ds, pair: str, article: str, disparity: np.ndarray) -> np.ndarray:
-    """(N, 3) world points of the matched pixels of ``article`` in the pair's cam0."""
+    """(N, 3) world points of the matched pixels of ``article`` in the pair's cam0, triangulated
+    with the delivered calibration (the exact one unless the scene gives a calibration error)."""
     entry = ds.manifest.pairs[pair]
-    cam = ds.cameras[entry.cam0]
-    z = depth_from_disparity(disparity, cam.K, entry.baseline, entry.doffs, entry.axis)
+    points = triangulate_delivered(ds, pair, disparity)
     roi = ds.truth(entry.cam0, "objects") == ds.manifest.objects.index(article) + 1
-    ok = roi & np.isfinite(z)
-    X_cam = z[ok][:, None] * cam.pixel_rays_camera()[ok]
-    return X_cam @ cam.R + cam.C
+    ok = roi & np.isfinite(points[..., 0])
+    return points[ok]
 
 
 def minor_registration(transform: dict, centre: np.ndarray) -> bool:
@@ -129,12 +127,12 @@ def minor_registration(transform: dict, centre: np.ndarray) -> bool:
     return abs(transform["scale"] - 1.0) <= 0.02 and transform["rotation_deg"] <= 2.0 and shift <= 0.001
 
 
-def run(out: str | Path, scale: float = 0.15, angles=REDUCED_ANGLES, spp: int = 16) -> dict:
+def run(out: str | Path, scale: float = 0.15, angles=REDUCED_ANGLES, spp: int = 16, realistic: bool = False) -> dict:
     """Render, match, back-project, score; returns {"rows": [row per pair], "text": the table}."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "scene.yaml"
-    path.write_text(yaml.safe_dump(scene(scale, angles), sort_keys=False))
+    path.write_text(yaml.safe_dump(with_realism(scene(scale, angles), realistic), sort_keys=False))
     ds = api.render(path, out / "dataset", resolution_scale=scale, spp=spp, report=False)
     results = ds.root / "results"
     of_pair, centres = {}, {}
@@ -174,12 +172,12 @@ def run(out: str | Path, scale: float = 0.15, angles=REDUCED_ANGLES, spp: int = 
                      "registered": "no (†)", "E_half": norms["norms"]["E_1/2"], "N": norms["ratio"]["E_1/2"],
                      "transform": None})
     missing = [p for p in ds.manifest.pairs if p not in of_pair]
-    text = report(rows, scale, missing)
+    text = report(rows, scale, missing, realistic)
     (out / "table.txt").write_text(text)
     return {"rows": rows, "text": text, "scores": scores, "dataset": ds.root, "missing": missing}
 
 
-def report(rows: list[dict], scale: float, missing: list[str]) -> str:
+def report(rows: list[dict], scale: float, missing: list[str], realistic: bool = False) -> str:
     header = ["article", "pair", "B/H", "camera angle [°]", "E_1/2 [mm]", "accuracy 1:N", "registered", "|",
               "paper 1:N (median)"]
     body = []
@@ -197,7 +195,8 @@ def report(rows: list[dict], scale: float, missing: list[str]) -> str:
             cells.append(f"1:{np.median(ns):,.0f} ({len(ns)})" if ns else "—")
         summary.append([a, *cells])
     lines = [f"Texture paper accuracy (seed 003): E_1/2 after the 7-parameter registration, L = {SCALE_LENGTH} m, "
-             f"images {round(2560 * scale)}×{round(1920 * scale)} px (scale {scale:g} of 2560×1920); StereoSGBM.\n",
+             f"images {round(2560 * scale)}×{round(1920 * scale)} px (scale {scale:g} of 2560×1920); StereoSGBM; "
+             f"{'realism: realistic' if realistic else 'the ideal laboratory'}.\n",
              f"paper column: the 50th percentile of its cell (camera angle row, B/H column), quoted from {SEED}\n",
              text_table(header, body, digits=3), "\nmedian accuracy per B/H bin (number of pairs):\n",
              text_table(summary_header, summary)]
@@ -237,8 +236,12 @@ def main(argv=None) -> int:
     ap = study_parser(__doc__, 0.15, "2560×1920", "texture-accuracy")
     ap.add_argument("--full", action="store_true", help=f"{len(FULL_ANGLES)} angles per article, not "
                                                         f"{len(REDUCED_ANGLES)}")
+    ap.add_argument("--angles", type=lambda s: [float(x) for x in s.split(",")], default=None,
+                    help="intersection angles in degrees, comma-separated (instead of the reduced or --full set)")
     args = ap.parse_args(argv)
-    return print_result(run(args.out, args.scale, FULL_ANGLES if args.full else REDUCED_ANGLES, spp=args.spp))
+    angles = args.angles or (FULL_ANGLES if args.full else REDUCED_ANGLES)
+    return print_result(run(out_folder(args, "texture-accuracy"), args.scale, angles, spp=args.spp,
+                            realistic=args.realistic))
 
 
 if __name__ == "__main__":

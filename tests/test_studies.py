@@ -93,3 +93,51 @@ def test_studies_at_their_reduced_size(tmp_path, capsys, study, mitsuba):
     result = module.run(tmp_path)
     _show(capsys, result["text"])
     assert result["rows"]
+
+
+@pytest.fixture(scope="module")
+def sweep_pair(tmp_path_factory, mitsuba):
+    """The baseline study's scene at 0.08 × 1360×904 with one partner at 12°: exact, and with the
+    realistic preset's calibration error on its block."""
+    import yaml
+
+    from generator import api
+
+    out = {}
+    for name in ("exact", "delivered"):
+        data = acquisition_baseline.scene(0.08, [12.0])
+        if name == "delivered":
+            from generator.scene.realism import CAMERA_CALIBRATION
+
+            data["acquisition"][0]["calibration"] = dict(CAMERA_CALIBRATION, seed=4)
+        root = tmp_path_factory.mktemp(name)
+        (root / "scene.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+        out[name] = api.render(root / "scene.yaml", root / "dataset", resolution_scale=0.08, spp=4, report=False)
+    return out
+
+
+def test_triangulation_with_the_delivered_calibration(sweep_pair):
+    """studies/common.triangulate_delivered: with an exact calibration, the truth disparity
+    triangulates to the truth points (to rounding); with the preset's calibration error, to
+    points off by about what that error moves a ray at 0.85 m; equivalent_disparity inverts it."""
+    import numpy as np
+    from common import equivalent_disparity, triangulate_delivered
+
+    for name, ds in sweep_pair.items():
+        pair = next(iter(ds.manifest.pairs))
+        cam0 = ds.manifest.pairs[pair].cam0
+        d_true = ds.truth(cam0, "disparity")
+        points = triangulate_delivered(ds, pair, d_true)
+        cam = ds.true_camera(cam0)
+        depth = ds.truth(cam0, "depth")
+        ok = np.isfinite(d_true) & np.isfinite(depth)
+        truth = (depth[ok][:, None] * cam.pixel_rays_camera()[ok]) @ cam.R + cam.C
+        off = np.linalg.norm(points[ok] - truth, axis=1)
+        back = equivalent_disparity(ds, pair, points)
+        if name == "exact":
+            assert ok.sum() > 500 and off.max() < 1e-7  # the truth disparity is float32 (about 1e-8 m here)
+            assert np.nanmax(np.abs(back[ok] - d_true[ok])) < 1e-6
+        else:
+            # σ_C = 0.05 mm, σ_ω = 0.003° (0.045 mm at 0.85 m), σ_f, σ_c of 0.2–0.3 px of ~230 px focal
+            # length (about 1 mm at 0.85 m): a shift of tenths of a millimetre to a few millimetres
+            assert 1e-5 < np.median(off) < 5e-3, np.median(off)
