@@ -120,12 +120,12 @@ def run(out: str | Path, scale: float = 0.15, angles: list[float] | None = None,
                      "mean": mean, "outliers": sum(p[0] * p[3] for p in parts) / n, "n": n,
                      "coverage": r["coverage"], "bad1": r["bad1"]})
     cam = ds.cameras[ds.manifest.pairs[pairs[0]].cam0]
-    text = report(rows, scale, cam)
+    text = report(rows, scale, cam, realistic)
     (out / "table.txt").write_text(text)
     return {"rows": rows, "text": text, "scores": scores, "dataset": ds.root}
 
 
-def report(rows: list[dict], scale: float, cam) -> str:
+def report(rows: list[dict], scale: float, cam, realistic: bool = False) -> str:
     header = ["B [mm]", "α [°]", "σ_δ [mm]", "mean(δ) [mm]", "outl. [%]", "coverage", "|", "paper B", "α", "σ_δ",
               "mean(δ)", "outl."]
     body = []
@@ -137,7 +137,15 @@ def report(rows: list[dict], scale: float, cam) -> str:
             f"px (scale {scale:g} of 1360×904), f = {cam.K[0, 0]:.0f} px; StereoSGBM; range error δ along the base "
             f"camera's rays, σ after 3σ rejection, over the test object's pixels.\n"
             f"paper columns quoted from {SEED}\n" + text_table(header, body, digits=2) + "\n"
-            + WHY.format(scale=scale, inv=1 / scale))
+            + WHY.format(scale=scale, inv=1 / scale) + (REALISTIC if realistic else ""))
+
+
+REALISTIC = """- realism: realistic: the matches are triangulated with the delivered calibration (a bundle
+  adjustment's error, docs/conventions.md), so mean(δ) is no longer zero: a principal point off
+  by σ_c along the baseline shifts every disparity alike, and the range by Z²/(f·B) times that,
+  most at the short baselines. The paper's mean(δ) is close to zero after its ICP to the
+  reference scan, which removes such a bias; σ_δ is the spread about the mean in both.
+"""
 
 
 WHY = """Where and why the figures differ:

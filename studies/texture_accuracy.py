@@ -201,14 +201,25 @@ def report(rows: list[dict], scale: float, missing: list[str], realistic: bool =
              text_table(header, body, digits=3), "\nmedian accuracy per B/H bin (number of pairs):\n",
              text_table(summary_header, summary)]
     lines.append("(*) the registration moved the cloud more than the paper's 'typically less than 2 deg, 1 mm, "
-                 "or 2% scaling' (its centre, here; the cameras are exact): its E_1/2 is the unregistered one\n")
+                 "or 2% scaling' (its centre, here" + ("" if realistic else "; the cameras are exact")
+                 + "): its E_1/2 is the unregistered one\n")
     if any(r["registered"] == "no (†)" for r in rows):
         lines.append("(†) too sparse to keep points off its 2.5 mm border: not registered (the batch lists it as "
                      "failed), its E_1/2 is the unregistered one\n")
     if missing:
         lines.append(f"pairs without a cloud (SGBM matched < 50 article pixels): {', '.join(missing)}\n")
-    lines.append("\n" + WHY.format(scale=scale, px=round(900 * scale)))
+    lines.append("\n" + WHY.format(scale=scale, px=round(900 * scale),
+                                    lab=REALISTIC_LAB if realistic else IDEAL_LAB))
     return "".join(lines)
+
+
+IDEAL_LAB = """the truth here is exact and the cameras are known exactly (the paper
+  oriented them with coded targets), so what remains is the matching error alone."""
+REALISTIC_LAB = """with realism: realistic the clouds are triangulated with the delivered
+  calibration (a bundle adjustment's error), the images have the sensor's noise, mosaic and
+  diffraction, the plaster scatters below its surface, the prints have layers and roughness,
+  and the projector's lens defocuses the speckle (docs/conventions.md, "The realistic
+  laboratory"); the truth is still exact."""
 
 
 WHY = """Where and why the figures differ:
@@ -219,8 +230,7 @@ WHY = """Where and why the figures differ:
   and 3 give 25th/50th/75th percentiles); the paper's camera angle is between the optical
   axes, which for our circle is close to the intersection angle.
 - The matcher: SGBM with a fixed window on rectified pairs, the paper a commercial area matcher
-  on idealised photos; the truth here is exact and the cameras are known exactly (the paper
-  oriented them with coded targets), so what remains is the matching error alone.
+  on idealised photos; {lab}
 - The paper's accuracy grows slightly with the ratio up to >1.0; ours grows from B/H 0.05 to
   0.4 (eq. 3: the depth error falls as 1/B) and then drops: at 44° SGBM's fixed window on the
   strongly rectified images matches few pixels of the article, and noisily, where the

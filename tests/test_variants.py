@@ -97,6 +97,24 @@ def test_plan_variants_counts_the_shared_jobs(rail, capsys):
     assert lines[6] == "total: 30 jobs to run, 48 without sharing (18 shared: shot 9, truth 7, uniformity 2)"
 
 
+SHIPPED_GRIDS = [("scenes/variants/rail.yaml", "scenes/variants/rail_pattern_baseline.yaml", 4),
+                 ("scenes/benchmark.yaml", "scenes/variants/realism.yaml", 2)]
+
+
+@pytest.mark.parametrize("scene,grid,count", SHIPPED_GRIDS, ids=[g[1] for g in SHIPPED_GRIDS])
+def test_shipped_variants_files_plan_with_their_scenes(scene, grid, count, capsys):
+    """Every variants file under scenes/variants/ plans with the scene its comment names."""
+    root = Path(__file__).resolve().parents[1]
+    grids = {f"scenes/variants/{p.name}" for p in (root / "scenes/variants").glob("*.yaml")
+             if "axes" in yaml.safe_load(p.read_text())}
+    assert grids == {g[1] for g in SHIPPED_GRIDS}
+    assert f"{scene} --variants {grid}" in (root / grid).read_text()  # its usage comment
+    assert cli.main(["plan", str(root / scene), "--variants", str(root / grid)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert f": {count} variants from " in out[0]
+    assert len(out) == count + 3
+
+
 def test_grid_casts_each_cameras_truth_once_and_equals_single_renders(rail, tmp_path, monkeypatch, capsys):
     scene, grid_file = rail
     spy = TruthSpy(monkeypatch)
