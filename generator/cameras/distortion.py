@@ -33,6 +33,16 @@ def pinhole_pixel_rays(K: np.ndarray, width: int, height: int) -> np.ndarray:
     return np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(K).T
 
 
+def pinhole_pixel_rays_flat(K: np.ndarray, width: int, start: int, stop: int) -> np.ndarray:
+    """(stop − start, 3) float64: rows ``start:stop`` of ``pinhole_pixel_rays(K, width, H)``
+    flattened to (H·W, 3) — the same numbers, without the whole image's rays in memory (a
+    1360×904 camera's are 28 MB)."""
+    index = np.arange(start, stop)
+    v, u = np.divmod(index, width)
+    uv1 = np.stack([u.astype(np.float64), v.astype(np.float64), np.ones(len(index))], axis=-1)
+    return uv1 @ np.linalg.inv(K).T
+
+
 def field_rays(K: np.ndarray, width: int, height: int, coeffs: Distortion | None) -> np.ndarray:
     """(H, W, 3) float64 camera-frame rays (z = 1) through each pixel centre, distorted or not.
 

@@ -26,13 +26,23 @@ def write_outputs(root: Path, outputs: list[tuple]) -> tuple[dict[str, str], dic
 
     Each entry's data is dropped from ``outputs`` once written (the entry becomes (path, writer,
     None)), so a camera's truth layers (about 60 MB at 1360×904) are freed one by one while the
-    job loop computes the next camera's, instead of all at the end.
+    job loop computes the next camera's, instead of all at the end; the largest go first (the
+    three-channel layers: 15 MB each), so the overlap with the next camera's is short. The
+    files and their bytes do not depend on the order.
     """
-    for i, (rel, write, data) in enumerate(outputs):
+    for i in sorted(range(len(outputs)), key=lambda i: -_nbytes(outputs[i][2])):
+        rel, write, data = outputs[i]
         write(root / rel, data)
         outputs[i] = (rel, write, None)
         del data
     return {rel: io.sha256_file(root / rel) for rel, _, _ in outputs}, {}
+
+
+def _nbytes(data) -> int:
+    """Bytes of an output's data: an array, or a dict of channel arrays."""
+    if isinstance(data, dict):
+        return sum(_nbytes(v) for v in data.values())
+    return int(getattr(data, "nbytes", 0))
 
 
 def write_unit(root: Path, unit, rgb: np.ndarray, scale: float | None, warps: Warps | None = None, sensor=None,

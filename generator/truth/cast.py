@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from generator.cameras.camera import PinholeCamera
+from generator.cameras.distortion import pinhole_pixel_rays_flat
 from generator.scene.geometry import shape_key
 
 
@@ -76,7 +77,8 @@ CHUNK_RAYS = 1 << 16
 def cast_truth(mi, dr, mi_scene, camera: PinholeCamera, n_objects: int) -> dict[str, np.ndarray]:
     """Ground-truth layers of ``camera`` in ``mi_scene`` (see the module docstring for each)."""
     H, W = camera.height, camera.width
-    rays_cam = camera.pixel_rays_camera().reshape(-1, 3)
+    # without distortion the rays are made per chunk (pinhole_pixel_rays_flat: the same numbers)
+    rays_cam = camera.pixel_rays_camera().reshape(-1, 3) if camera.distortion is not None else None
     shape_index = {shape_key(i): i for i in range(n_objects)}
     N = H * W
     out = {k: np.empty((N, 3) if k.startswith(("normal", "position")) else N, np.float32)
@@ -86,7 +88,8 @@ def cast_truth(mi, dr, mi_scene, camera: PinholeCamera, n_objects: int) -> dict[
     inf, nan = np.float32(np.inf), np.float32(np.nan)
     for start in range(0, N, CHUNK_RAYS):
         sl = slice(start, min(start + CHUNK_RAYS, N))
-        dirs = rays_cam[sl] @ camera.R  # camera → world: R^T·d, row-vector form
+        rays = rays_cam[sl] if rays_cam is not None else pinhole_pixel_rays_flat(camera.K, W, sl.start, sl.stop)
+        dirs = rays @ camera.R  # camera → world: R^T·d, row-vector form
         dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
         if mi.variant().startswith("scalar"):
             valid, t, p, n, objects = _intersect_scalar(mi, mi_scene, camera.C, dirs, shape_index)
