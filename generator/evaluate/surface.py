@@ -383,13 +383,30 @@ class TriangleMeshDistance:
 # The union of a scene's exact surfaces
 
 
-def _prism(geom: PrismGeometry, profile: PolygonDistance, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Signed distance and closest point (world) of a prism (generator.evaluate.prism)."""
+def _prism(geom: PrismGeometry, profile: PolygonDistance, p: np.ndarray,
+           upper: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance and closest point (world) of a prism (generator.evaluate.prism).
+
+    ``upper``: (N,) distances already found elsewhere; a point whose distance to the prism's
+    bounding box is not below its bound gets +inf (and a zero closest point) without a search:
+    the prism lies in its box, so it cannot be nearer.
+    """
     A, t = geom.to_world[:3, :3], geom.to_world[:3, 3]
     scale = float(np.cbrt(abs(np.linalg.det(A))))
     R = A / scale  # a rotation: the articles are scaled uniformly, if at all
-    d, q = prism_distance(profile, geom.half_width, ((p - t) @ R) / scale)
-    return d * scale, (q * scale) @ R.T + t
+    local = ((p - t) @ R) / scale
+    if upper is None:
+        sel = np.arange(len(p))
+    else:
+        lo = np.array([profile.a[:, 0].min(), -geom.half_width, profile.a[:, 1].min()])
+        hi = np.array([profile.a[:, 0].max(), geom.half_width, profile.a[:, 1].max()])
+        box = np.linalg.norm(np.maximum(np.maximum(lo - local, local - hi), 0.0), axis=1) * scale
+        sel = np.flatnonzero(box < upper)
+    d, q = np.full(len(p), np.inf), np.zeros((len(p), 3))
+    if len(sel):
+        ds, qs = prism_distance(profile, geom.half_width, local[sel])
+        d[sel], q[sel] = ds * scale, (qs * scale) @ R.T + t
+    return d, q
 
 
 def _sphere_distance(geom, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -495,8 +512,9 @@ class ExactSurface:
         signed = np.zeros(len(p))
         closest = np.zeros((len(p), 3))
         obj = np.zeros(len(p), dtype=np.int64)
-        # closed forms first: their distances let most points skip a mesh by its bounding box
-        order = sorted(range(len(self.geometries)), key=lambda i: i in self._mesh)
+        # closed forms first, then prisms, then meshes: the distances found so far let most
+        # points skip a prism or a mesh by its bounding box
+        order = sorted(range(len(self.geometries)), key=lambda i: (i in self._mesh, i in self._profiles))
         for i in order:
             geom = self.geometries[i]
             if i in self._mesh:
@@ -507,7 +525,7 @@ class ExactSurface:
                 if len(sel):
                     d[sel], q[sel], _ = mesh.query(p[sel], upper=best[sel])
             elif i in self._profiles:
-                d, q = _prism(geom, self._profiles[i], p)
+                d, q = _prism(geom, self._profiles[i], p, upper=best)
             else:
                 d, q = self._kind(geom)[0](geom, p)
             better = np.abs(d) < best
