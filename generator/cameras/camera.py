@@ -118,7 +118,7 @@ class PinholeCamera:
 
     def world_to_camera(self, X_world: np.ndarray) -> np.ndarray:
         """(N, 3) world points → (N, 3) camera-frame points, metres."""
-        return (np.asarray(X_world, dtype=float) - self.C) @ self.R.T
+        return (np.asarray(X_world, dtype=float) - self.C) @ np.ascontiguousarray(self.R.T)
 
     def project(self, X_world: np.ndarray) -> np.ndarray:
         """(N, 3) world points → (N, 2) OpenCV pixel coordinates (u, v), distortion applied."""
@@ -126,8 +126,8 @@ class PinholeCamera:
         if self.distortion is not None:
             Xc = self.world_to_camera(X)
             xy = distort_points(Xc[:, :2] / Xc[:, 2:3], self.distortion)
-            return np.hstack([xy, np.ones((len(xy), 1))]) @ self.K[:2].T
-        x = np.hstack([X, np.ones((len(X), 1))]) @ self.P.T
+            return np.hstack([xy, np.ones((len(xy), 1))]) @ np.ascontiguousarray(self.K[:2].T)
+        x = np.hstack([X, np.ones((len(X), 1))]) @ np.ascontiguousarray(self.P.T)
         return x[:, :2] / x[:, 2:3]
 
     def pixel_rays_camera(self) -> np.ndarray:

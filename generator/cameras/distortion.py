@@ -27,10 +27,16 @@ from generator.raster import sample_bilinear
 from generator.scene.sensor import Distortion
 
 
+def _matrix_t(M: np.ndarray) -> np.ndarray:
+    """Mᵀ as a C-contiguous array: numpy multiplies by a transposed view about 15× slower
+    (not through BLAS; a (65536, 3) @ (3, 3) product: 16 ms against 0.9 ms), same result bits."""
+    return np.ascontiguousarray(M.T)
+
+
 def pinhole_pixel_rays(K: np.ndarray, width: int, height: int) -> np.ndarray:
     """(H, W, 3) float64 camera-frame rays (z = 1) through each pixel centre: K⁻¹·(u, v, 1)."""
     v, u = np.mgrid[0:height, 0:width].astype(np.float64)
-    return np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(K).T
+    return np.stack([u, v, np.ones_like(u)], axis=-1) @ _matrix_t(np.linalg.inv(K))
 
 
 def pinhole_pixel_rays_flat(K: np.ndarray, width: int, start: int, stop: int) -> np.ndarray:
@@ -40,7 +46,7 @@ def pinhole_pixel_rays_flat(K: np.ndarray, width: int, start: int, stop: int) ->
     index = np.arange(start, stop)
     v, u = np.divmod(index, width)
     uv1 = np.stack([u.astype(np.float64), v.astype(np.float64), np.ones(len(index))], axis=-1)
-    return uv1 @ np.linalg.inv(K).T
+    return uv1 @ _matrix_t(np.linalg.inv(K))
 
 
 def field_rays(K: np.ndarray, width: int, height: int, coeffs: Distortion | None) -> np.ndarray:

@@ -105,9 +105,9 @@ def projector_pixels(proj: PinholeCamera, X_world: np.ndarray) -> np.ndarray:
     Outside means behind the projector or beyond the pixel edges [-0.5, W - 0.5].
     """
     X = np.asarray(X_world, dtype=np.float64)
-    Xp = (X - proj.C) @ proj.R.T
+    Xp = (X - proj.C) @ np.ascontiguousarray(proj.R.T)
     with np.errstate(invalid="ignore", divide="ignore"):
-        q = Xp @ proj.K.T
+        q = Xp @ np.ascontiguousarray(proj.K.T)
         uv = q[..., :2] / q[..., 2:3]
     inside = (Xp[..., 2] > 0) & (uv[..., 0] >= -0.5) & (uv[..., 0] <= proj.width - 0.5) \
         & (uv[..., 1] >= -0.5) & (uv[..., 1] <= proj.height - 0.5)

@@ -244,7 +244,7 @@ def _normalised_corners(cam: PinholeCamera, R_rect: np.ndarray) -> np.ndarray:
     W, H = cam.width, cam.height
     px = np.array([[-0.5, -0.5, 1.0], [W - 0.5, -0.5, 1.0], [W - 0.5, H - 0.5, 1.0], [-0.5, H - 0.5, 1.0]])
     # pixel → original camera ray (K^-1) → world (R^T) → rectified camera (R_rect); row-vector form.
-    rays = px @ np.linalg.inv(cam.K).T @ cam.R @ R_rect.T
+    rays = px @ np.ascontiguousarray(np.linalg.inv(cam.K).T) @ cam.R @ np.ascontiguousarray(R_rect.T)
     if np.any(rays[:, 2] <= 1e-9):
         raise ValueError(f"camera {cam.id!r}: its image reaches behind the rectified image plane "
                          "(the cameras look too far apart to rectify)")

@@ -93,7 +93,7 @@ def valid_region(H: np.ndarray, source_size: tuple[int, int], size: tuple[int, i
     image area ``[−0.5, w − 0.5] × [−0.5, h − 0.5]`` (``source_size = (w, h)``)."""
     w, h = int(size[0]), int(size[1])
     v, u = np.mgrid[0:h, 0:w].astype(np.float64)
-    x = np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(np.asarray(H, float)).T
+    x = np.stack([u, v, np.ones_like(u)], axis=-1) @ np.ascontiguousarray(np.linalg.inv(np.asarray(H, float)).T)
     with np.errstate(divide="ignore", invalid="ignore"):
         us, vs = x[..., 0] / x[..., 2], x[..., 1] / x[..., 2]
     sw, sh = source_size

@@ -56,7 +56,7 @@ class Similarity:
 
     def apply(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) → (N, 3) transformed points."""
-        return self.scale * np.asarray(points, dtype=np.float64) @ self.R.T + self.t
+        return self.scale * np.asarray(points, dtype=np.float64) @ np.ascontiguousarray(self.R.T) + self.t
 
     def then(self, other: Similarity) -> Similarity:
         """The similarity ``other ∘ self`` (self first)."""

@@ -405,7 +405,7 @@ def _prism(geom: PrismGeometry, profile: PolygonDistance, p: np.ndarray,
     d, q = np.full(len(p), np.inf), np.zeros((len(p), 3))
     if len(sel):
         ds, qs = prism_distance(profile, geom.half_width, local[sel])
-        d[sel], q[sel] = ds * scale, (qs * scale) @ R.T + t
+        d[sel], q[sel] = ds * scale, (qs * scale) @ np.ascontiguousarray(R.T) + t
     return d, q
 
 

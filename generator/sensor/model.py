@@ -208,7 +208,7 @@ def sensor_channels(rgb_linear: np.ndarray, config: SensorConfig) -> np.ndarray:
     rgb = np.nan_to_num(np.asarray(rgb_linear, dtype=np.float64), nan=0.0, posinf=1e30, neginf=0.0)
     rgb = np.maximum(rgb, 0.0)
     if config.encoding == "raw" and config.raw_camera is not None:
-        rgb = np.maximum(rgb @ camera_rgb_matrix(config.raw_camera).T, 0.0)
+        rgb = np.maximum(rgb @ np.ascontiguousarray(camera_rgb_matrix(config.raw_camera).T), 0.0)
     return rgb
 
 

@@ -86,10 +86,12 @@ def cast_truth(mi, dr, mi_scene, camera: PinholeCamera, n_objects: int) -> dict[
     mask = np.empty(N, np.uint8)
     labels = np.empty(N, np.uint8 if n_objects < 255 else np.uint16)
     inf, nan = np.float32(np.inf), np.float32(np.nan)
+    # C-contiguous copies: numpy multiplies by a transposed view without BLAS, ~15× slower
+    R, Rt = np.ascontiguousarray(camera.R), np.ascontiguousarray(camera.R.T)
     for start in range(0, N, CHUNK_RAYS):
         sl = slice(start, min(start + CHUNK_RAYS, N))
         rays = rays_cam[sl] if rays_cam is not None else pinhole_pixel_rays_flat(camera.K, W, sl.start, sl.stop)
-        dirs = rays @ camera.R  # camera → world: R^T·d, row-vector form
+        dirs = rays @ R  # camera → world: R^T·d, row-vector form
         dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
         if mi.variant().startswith("scalar"):
             valid, t, p, n, objects = _intersect_scalar(mi, mi_scene, camera.C, dirs, shape_index)
@@ -102,7 +104,7 @@ def cast_truth(mi, dr, mi_scene, camera: PinholeCamera, n_objects: int) -> dict[
         out["depth"][sl] = np.where(valid, depth, inf)
         out["range"][sl] = np.where(valid, t, inf)
         out["normal_world"][sl] = np.where(valid[:, None], n, nan)
-        out["normal_camera"][sl] = np.where(valid[:, None], n @ camera.R.T, nan)
+        out["normal_camera"][sl] = np.where(valid[:, None], n @ Rt, nan)
         out["position"][sl] = np.where(valid[:, None], p, nan)
         mask[sl] = np.where(valid, 255, 0)
         labels[sl] = objects
