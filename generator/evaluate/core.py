@@ -40,6 +40,7 @@ from generator.evaluate.normals import evaluate_normals
 from generator.evaluate.reference import Reference
 from generator.evaluate.results import Evaluation, clean
 from generator.evaluate.settings import Reconstruction, Settings
+from generator.threads import one_blas_thread
 
 
 @dataclass(frozen=True)
@@ -77,8 +78,9 @@ def evaluate(dataset_dir: str | Path, reconstruction: Reconstruction, camera: st
     kind = KINDS[reconstruction.kind]
     if not settings.delta > 0:
         raise UserError(f"must be > 0, got {settings.delta}", path="--delta")
-    ref = Reference(dataset_dir, camera, kind.needs_camera)
-    result = kind.run(ref, reconstruction, settings)
+    with one_blas_thread():  # generator.threads: small products, faster on one thread
+        ref = Reference(dataset_dir, camera, kind.needs_camera)
+        result = kind.run(ref, reconstruction, settings)
     report = {
         "schema": 1,
         "tool": f"plasterbench evaluate {__version__}",

@@ -24,6 +24,7 @@ from generator.pipeline.tables import write_static_files
 from generator.pipeline.writer import Writer
 from generator.render import backend
 from generator.scene import config as cfg
+from generator.threads import one_blas_thread
 
 log = logging.getLogger(__name__)
 
@@ -52,8 +53,13 @@ def render_dataset(scene: SceneInput = None, out: str | Path | None = None, vari
     the folder (default renders/<scene name><suffix>). ``executor``: "local" or "dask" (with
     ``scheduler``: an address tcp://HOST:PORT or a distributed.Client). ``store``: a variant
     grid's job store (store.py): jobs it holds are linked in instead of run, and the jobs run
-    here are put into it.
+    here are put into it. BLAS runs on one thread meanwhile (generator.threads).
     """
+    with one_blas_thread():
+        return _render_dataset(scene, out, variant, overrides, force, suffix, executor, scheduler, scene_file, store)
+
+
+def _render_dataset(scene, out, variant, overrides, force, suffix, executor, scheduler, scene_file, store) -> Path:
     t_start = time.perf_counter()
     plan = make_plan(scene, overrides, scene_file)
     root = Path(out) if out else default_output(plan.scene, suffix)
