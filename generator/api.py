@@ -473,6 +473,9 @@ def evaluate_batch(source: DatasetSource, *, results: str | os.PathLike | None =
     series = [c for c in table.columns if c not in batch.METRICS and c not in batch.GEOMETRY
               and c not in batch.IDENTITY and c not in metrics]  # the overrides and labels
     drawn = []
+    if specs and not table.rows and table.errors:  # nothing to draw: say why, not "no such column"
+        raise UserError(f"every one of the {len(table.errors)} results failed, nothing to plot; the first: "
+                        f"{table.errors[0]}", path="--plot")
     for metric, column in specs:
         for name, what in ((metric, "metric"), (column, "column")):
             if name not in table.columns:

@@ -18,10 +18,11 @@ import numpy as np
 import pytest
 import yaml
 
-from generator import api
+from generator import api, io
 from generator.cli import main
 from generator.errors import UserError
 from generator.evaluate.batch import lookup
+from generator.evaluate.settings import Settings
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "studies"))
 from common import match_pair, write_disparity  # noqa: E402  (studies/ is a folder of scripts)
@@ -237,3 +238,18 @@ def test_grid_index_errors(grid, tmp_path):
                                                    "variants": [{"name": "a", "dataset": "a"}]}))
     with pytest.raises(UserError, match=r"g/a/results: results folder not found"):
         api.evaluate_batch(bad)
+
+
+def test_a_plot_when_every_result_failed_names_the_failure(grid, tmp_path):
+    """Nothing scored: the error is why (the first failure), not "no metric ... in the table"."""
+    root = _dataset(grid, PATTERNS[0])
+    cloud = tmp_path / "few.ply"
+    io.write_ply(cloud, {"x y z": np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.0]])})
+    listing = tmp_path / "list.csv"
+    listing.write_text(f"kind,file,pair\ncloud,{cloud},narrow_lc\n")
+    with pytest.raises(UserError) as err:
+        api.evaluate_batch(root, listing=listing, settings=Settings(register=True), plots=["E_half:bh"],
+                           out=tmp_path / "s", report=False)
+    text = str(err.value)
+    assert "every one of the 1 results failed" in text and "list.csv: row 2" in text and "no metric" not in text
+    assert "too few for the 7-parameter registration" in text
