@@ -89,6 +89,19 @@ def test_the_scene_s_own_keys_win():
     assert realism.apply_realism(data)["objects"][0]["material"] == {"type": "diffuse", "albedo": 0.5}
 
 
+def test_subsurface_off_by_a_null_keeps_the_rest_on():
+    """``mean_free_path_mm: null`` in the scene is the scene's own key: no subsurface, so no
+    independent sampler either; every other source stays on."""
+    data = _tiny("realistic")
+    data["objects"][0]["material"] = {"type": "plaster", "mean_free_path_mm": None}
+    out = realism.apply_realism(data)
+    assert out["objects"][0]["material"] == {"type": "plaster", "mean_free_path_mm": None, "albedo": 0.8}
+    assert "sampler" not in out["render"]
+    assert out["projectors"][0]["lens"]["f_number"] == 1.6 and out["cameras"][0]["sensor"]["bayer"] == "RGGB"
+    scene = scene_from_data(copy.deepcopy(data), "tiny.yaml")
+    assert not scene.objects[0].material.subsurface
+
+
 def test_ideal_and_no_key_change_nothing():
     base = _tiny(None)
     assert realism.apply_realism(base) is base

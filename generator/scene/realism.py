@@ -93,9 +93,9 @@ def apply_realism(data: Any, file: str | None = None) -> Any:
             continue
         material = {"type": "plaster"} if material == "plaster" else dict(material)
         material.setdefault("albedo", PLASTER_ALBEDO)
-        material.setdefault("mean_free_path_mm", MEAN_FREE_PATH_MM)
+        material.setdefault("mean_free_path_mm", MEAN_FREE_PATH_MM)  # null in the scene: stays off
         obj["material"] = material
-        subsurface = True
+        subsurface |= material["mean_free_path_mm"] is not None
     if subsurface:
         render = data.setdefault("render", {})
         if isinstance(render, dict):
