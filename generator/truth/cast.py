@@ -31,11 +31,14 @@ def _intersect_jit(mi, dr, mi_scene, origin: np.ndarray, dirs: np.ndarray, shape
     ray = mi.Ray3f(o=mi.Point3f(*[float(c) for c in origin]),
                    d=mi.Vector3f(np.ascontiguousarray(dirs.T, dtype=np.float32)))
     si = mi_scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=True)
-    valid = np.array(si.is_valid(), dtype=bool)
+    is_valid, shape = si.is_valid(), dr.reinterpret_array(mi.UInt32, si.shape)
+    # one kernel for every output: read one by one, each would trace the rays again (3-4x slower)
+    dr.eval(is_valid, si.t, si.p, si.n, shape)
+    valid = np.array(is_valid, dtype=bool)
     t = np.array(si.t, dtype=np.float64)
     p = np.array(si.p, dtype=np.float64).reshape(3, -1).T
     n = np.array(si.n, dtype=np.float64).reshape(3, -1).T
-    ids = np.array(dr.reinterpret_array(mi.UInt32, si.shape), dtype=np.int64)
+    ids = np.array(shape, dtype=np.int64)
     table = np.zeros(int(ids.max(initial=0)) + 1, dtype=np.int64)
     for shape in mi_scene.shapes():
         index = shape_index.get(shape.id())
