@@ -269,6 +269,9 @@ def breakdown_child(args) -> int:
     from generator import io
     from generator.pipeline.mitsuba_scenes import MitsubaScenes, camera_truth, render_unit
     from generator.scene.sensor import IDEAL_SENSOR
+    from generator.threads import one_blas_thread
+
+    one_blas_thread().__enter__()  # as the pipeline runs (generator/threads.py), until the child exits
 
     scene_file = Path(args.scene)
     t0 = time.perf_counter()
