@@ -33,11 +33,13 @@ evaluation is a subprocess of well under a minute):
 
 Goals: ≤ 60 s and ≤ 2 GB (2048 MiB) for each evaluation of 1,000,000 points.
 
-Measured on 2 cores shared with other work (load average 4-7, so wall > CPU): --cloud
---register 43.6 s wall, 26.4 s CPU, 606 MiB; --mesh --register (1,925,286 faces), paired with
-the code before the box-slab broad phase (c99cffe) on the same machine: new 57.1 / 78.1 s wall,
-55.1 / 65.0 s CPU, 1750 MiB; old 91.1 / 89.0 s wall, 87.3 / 86.7 s CPU, 1843 MiB; the same
-24,439 self-intersecting faces and completeness 0.799595 in both.
+Measured on 2 cores (quiet machine, 2026-12-24): --cloud --register 19.0 s wall, 22.9 s CPU,
+586 MiB; --mesh --register (1,925,286 faces) 47.5 s wall, 51.4 s CPU, 1721 MiB: item 4 PASS.
+The cloud took 54 s and 1571 MiB before prisms (the benchmark's three test articles) were searched
+only for the points nearer their bounding box than the distances already found; the evaluation
+is the same to the last digit. Old (1bb60ec) against new on 50,000 points: 60.3 s against
+6.6 s (9.1x). Earlier (before the box-slab broad phase, c99cffe, paired on a loaded machine): mesh
+57.1 / 78.1 s wall; the same 24,434 self-intersecting faces and completeness 0.799595 throughout.
 """
 
 from __future__ import annotations
