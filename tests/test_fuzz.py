@@ -199,7 +199,7 @@ def test_validate_never_tracebacks(tmp_path):
     counts: collections.Counter = collections.Counter()
     seen: set[str] = set()
 
-    @settings(max_examples=300, **FUZZ)
+    @settings(max_examples=600, **FUZZ)
     @given(case=fs.validate_cases())
     def check(case):
         counts["documents"] += 1
@@ -208,16 +208,25 @@ def test_validate_never_tracebacks(tmp_path):
         assert code in (0, 2)
         if code == 2:
             assert fs.one_error_line(err), err
+            try:  # the kinds of a malformed document may not be readable
+                kinds = _kinds(case[0])
+            except (TypeError, KeyError, AttributeError):
+                kinds = []
+            for kind in kinds:
+                refused.setdefault(kind, err.strip().splitlines()[-1])
         else:
             seen.update(_kinds(case[0]))
         counts[code] += 1
 
+    refused: dict[str, str] = {}
     check()
-    assert counts["documents"] == 300
-    # both outcomes are common, and the valid ones reach every block type and shape
-    assert counts[0] >= 30 and counts[2] >= 150, counts
+    assert counts["documents"] == 600
+    # both outcomes are common, and the valid ones reach every block type and shape (600 cases:
+    # with 300 a kind or two was sometimes left without a valid one: the draws are derandomized,
+    # yet they differ between a run of this file alone and one after the other test files)
+    assert counts[0] >= 60 and counts[2] >= 300, counts
     expected = {f"block:{b}" for b in BLOCK_TYPES} | {f"shape:{s}" for s in SHAPES}
-    assert expected <= seen, sorted(expected - seen)
+    assert expected <= seen, {kind: refused.get(kind) for kind in sorted(expected - seen)}
 
 
 def test_render_never_tracebacks(tmp_path, mitsuba):

@@ -44,8 +44,9 @@ def _no_temp_files(root):
 
 
 # many tiny jobs (24 truth and 48 shot jobs of a 32×24 camera, a few tens of ms each), so that
-# a kill lands between two of them — or inside one — whatever the machine's speed
-KILL_SCENE = {**SCENE, "name": "resume-kills", "render": {"spp": 64, "max_depth": 3, "seed": 0},
+# a kill lands between two of them — or inside one — whatever the machine's speed; 256 spp, so
+# that the job loop outlasts the manifest's once-a-second rewrite that shows it is running
+KILL_SCENE = {**SCENE, "name": "resume-kills", "render": {"spp": 256, "max_depth": 3, "seed": 0},
               "acquisition": [{**SCENE["acquisition"][0],
                                "intrinsics": {"width": 32, "height": 24, "fx": 35.0, "fy": 35.0, "cx": 15.5,
                                               "cy": 11.5},
@@ -81,7 +82,8 @@ def kill_mid_run(cmd, out, sig, wait_for=(), timeout=60.0, stderr=subprocess.DEV
     t0 = time.perf_counter()
     while True:
         m = _manifest(out)
-        if m is not None and len(m["jobs"]) > n0 and all(written(rel) for rel in wait_for):
+        # an incomplete manifest: a complete one is written after the job loop, when a kill is too late
+        if m is not None and len(m["jobs"]) > n0 and m["complete"] is False and all(written(rel) for rel in wait_for):
             break
         assert proc.poll() is None, "the render ended before the kill"
         assert time.perf_counter() - t0 < timeout
