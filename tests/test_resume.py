@@ -13,6 +13,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 import yaml
 
 from generator import io
@@ -173,3 +174,22 @@ def test_write_failure_is_a_clear_error(tmp_path, mitsuba, monkeypatch, capsys):
     monkeypatch.undo()
     render_dataset(path, tmp_path / "out")  # resumes once the disk has room
     assert json.loads((tmp_path / "out/manifest.json").read_text())["complete"] is True
+
+
+def test_ctrl_c_is_noted_and_raised_between_jobs():
+    """CtrlC (generator.pipeline.run): a first SIGINT only notes (it raises at check, between
+    jobs: Mitsuba's render can hang when interrupted inside it), a second raises at once, and
+    the previous handler comes back."""
+    from generator.pipeline.run import CtrlC
+
+    before = signal.getsignal(signal.SIGINT)
+    with CtrlC() as ctrl_c:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # the handler runs at the next bytecode boundary: no exception here
+        assert ctrl_c.pressed
+        with pytest.raises(KeyboardInterrupt):
+            ctrl_c.check()
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+    assert signal.getsignal(signal.SIGINT) is before

@@ -8,6 +8,8 @@ the manifest are the books' (bookkeeping.py); writing happens on the writer thre
 from __future__ import annotations
 
 import logging
+import signal
+import threading
 import time
 from pathlib import Path
 
@@ -55,16 +57,19 @@ def render_dataset(scene: SceneInput = None, out: str | Path | None = None, vari
     grid's job store (store.py): jobs it holds are linked in instead of run, and the jobs run
     here are put into it. BLAS runs on one thread meanwhile (generator.threads).
     """
-    with one_blas_thread():
-        return _render_dataset(scene, out, variant, overrides, force, suffix, executor, scheduler, scene_file, store)
+    with one_blas_thread(), CtrlC() as ctrl_c:
+        return _render_dataset(scene, out, variant, overrides, force, suffix, executor, scheduler, scene_file, store,
+                               ctrl_c)
 
 
-def _render_dataset(scene, out, variant, overrides, force, suffix, executor, scheduler, scene_file, store) -> Path:
+def _render_dataset(scene, out, variant, overrides, force, suffix, executor, scheduler, scene_file, store,
+                    ctrl_c: CtrlC) -> Path:
     t_start = time.perf_counter()
     plan = make_plan(scene, overrides, scene_file)
     root = Path(out) if out else default_output(plan.scene, suffix)
     check_memory(plan)
-    mi, dr, chosen = backend.mitsuba(variant)
+    mi, dr, chosen = backend.mitsuba(variant)  # a Ctrl-C while Mitsuba loads is noted, not raised inside it
+    ctrl_c.check()
     books = Bookkeeping(root, plan, chosen, backend.versions(), force)
     root.mkdir(parents=True, exist_ok=True)
     remove_orphans(root)
@@ -79,7 +84,7 @@ def _render_dataset(scene, out, variant, overrides, force, suffix, executor, sch
     ctx = RunContext(plan, root, books, Writer(books), compute)
     sharing = store.session(ctx) if store is not None else None
     try:
-        _run_jobs(ctx, sharing)
+        _run_jobs(ctx, sharing, ctrl_c)
         ctx.writer.close()
         compute.close()
         if sharing is not None:
@@ -104,11 +109,45 @@ def _render_dataset(scene, out, variant, overrides, force, suffix, executor, sch
     return root
 
 
-def _run_jobs(ctx: RunContext, sharing: StoreSession | None = None) -> None:
+class CtrlC:
+    """Ctrl-C (SIGINT) during the job loop stops it at the end of the job it is in: the handler
+    only notes it, and :meth:`check` raises KeyboardInterrupt between jobs; a second Ctrl-C
+    raises at once. Why: Mitsuba's llvm render, interrupted inside ``mi.render``, can hang for
+    good or swallow the interrupt and render on (measured: a SIGINT in a render's kernel left the
+    process idle in ``_RenderOp.eval``). Installed only from the main thread and over Python's
+    default handler (an application's own handler is left alone); the previous one is restored."""
+
+    def __init__(self) -> None:
+        self.pressed = False
+        self.previous = None
+
+    def __enter__(self) -> CtrlC:
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self.previous = signal.signal(signal.SIGINT, self._note)
+        return self
+
+    def _note(self, signum, frame) -> None:
+        if self.pressed:
+            raise KeyboardInterrupt
+        self.pressed = True
+
+    def check(self) -> None:
+        if self.pressed:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+
+
+def _run_jobs(ctx: RunContext, sharing: StoreSession | None, ctrl_c: CtrlC) -> None:
     """Run the plan's jobs that are not done, in order (counting them in ``ctx.jobs_through``);
-    with a grid's store (``sharing``), take the jobs it holds from it and store the others."""
+    with a grid's store (``sharing``), take the jobs it holds from it and store the others.
+    Ctrl-C stops the loop between jobs (:class:`CtrlC`)."""
     progress = Progress(sum(1 for job in ctx.plan.jobs if not ctx.books.done(job.id)))
     for job in ctx.plan.jobs:
+        ctrl_c.check()
         kind = JOB_KINDS[job.kind]
         ctx.books.add_truth(kind.truth(ctx.plan, job.item))  # the manifest lists them, done or not
         t0 = time.perf_counter()
