@@ -72,7 +72,10 @@ def kill_mid_run(cmd, out, sig, wait_for=(), timeout=60.0, stderr=subprocess.DEV
     before = _manifest(out)
     n0 = len(before["jobs"]) if before else 0
     t_start = time.time_ns()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=stderr)
+    # SIGINT as a terminal gives it, also where this process ignores it (started in the background
+    # by a shell without job control, which ignores SIGINT in what it starts with &)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=stderr,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
     def written(rel):
         try:
@@ -182,6 +185,16 @@ def test_ctrl_c_is_noted_and_raised_between_jobs():
     the previous handler comes back."""
     from generator.pipeline.run import CtrlC
 
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal (see kill_mid_run)
+    before = signal.getsignal(signal.SIGINT)
+    try:
+        _ctrl_c_twice(CtrlC)
+    finally:
+        signal.signal(signal.SIGINT, outer)
+    assert before is signal.default_int_handler
+
+
+def _ctrl_c_twice(CtrlC) -> None:
     before = signal.getsignal(signal.SIGINT)
     with CtrlC() as ctrl_c:
         os.kill(os.getpid(), signal.SIGINT)
