@@ -28,8 +28,9 @@ from generator.scene.sensor import Distortion
 
 
 def _matrix_t(M: np.ndarray) -> np.ndarray:
-    """Mᵀ as a C-contiguous array: numpy multiplies by a transposed view about 15× slower
-    (not through BLAS; a (65536, 3) @ (3, 3) product: 16 ms against 0.9 ms), same result bits."""
+    """Mᵀ as a C-contiguous array (same result bits). With BLAS on several threads under load a
+    transposed view was measured far slower (16 ms against 0.9 ms for (65536, 3) @ (3, 3)); on the
+    one BLAS thread the render uses, the two are alike (bench/bench_truth.py, item 1)."""
     return np.ascontiguousarray(M.T)
 
 

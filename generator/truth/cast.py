@@ -89,7 +89,7 @@ def cast_truth(mi, dr, mi_scene, camera: PinholeCamera, n_objects: int) -> dict[
     mask = np.empty(N, np.uint8)
     labels = np.empty(N, np.uint8 if n_objects < 255 else np.uint16)
     inf, nan = np.float32(np.inf), np.float32(np.nan)
-    # C-contiguous copies: numpy multiplies by a transposed view without BLAS, ~15× slower
+    # C-contiguous copies (same bits; see generator.cameras.distortion._matrix_t)
     R, Rt = np.ascontiguousarray(camera.R), np.ascontiguousarray(camera.R.T)
     for start in range(0, N, CHUNK_RAYS):
         sl = slice(start, min(start + CHUNK_RAYS, N))
