@@ -36,14 +36,13 @@ def _matrix_t(M: np.ndarray) -> np.ndarray:
 
 def pinhole_pixel_rays(K: np.ndarray, width: int, height: int) -> np.ndarray:
     """(H, W, 3) float64 camera-frame rays (z = 1) through each pixel centre: K⁻¹·(u, v, 1)."""
-    v, u = np.mgrid[0:height, 0:width].astype(np.float64)
-    return np.stack([u, v, np.ones_like(u)], axis=-1) @ _matrix_t(np.linalg.inv(K))
+    return pinhole_pixel_rays_flat(K, width, 0, width * height).reshape(height, width, 3)
 
 
 def pinhole_pixel_rays_flat(K: np.ndarray, width: int, start: int, stop: int) -> np.ndarray:
-    """(stop − start, 3) float64: rows ``start:stop`` of ``pinhole_pixel_rays(K, width, H)``
-    flattened to (H·W, 3) — the same numbers, without the whole image's rays in memory (a
-    1360×904 camera's are 28 MB)."""
+    """(stop − start, 3) float64: the rays of pixels ``start:stop`` in row-major order (pixel
+    i at u = i mod width, v = i // width) — a chunk of :func:`pinhole_pixel_rays` without the
+    whole image's rays in memory (a 1360×904 camera's are 28 MB)."""
     index = np.arange(start, stop)
     v, u = np.divmod(index, width)
     uv1 = np.stack([u.astype(np.float64), v.astype(np.float64), np.ones(len(index))], axis=-1)
