@@ -64,9 +64,15 @@ def test_realistic_fills_the_documented_values():
     assert ball["material"] == {"type": "plaster", "albedo": 0.8, "mean_free_path_mm": 0.1}
     assert ground.get("material", "plaster") == "plaster"  # a plane has no inside
     assert art["layers"] == {"height_mm": 0.016} and art["roughness"]["rms_um"] == 2.5
-    assert out["render"]["sampler"] == "independent"
+    assert "sampler" not in out["render"]  # the diffusion model needs no independent sampler
     scene = scene_from_data(data)  # and it validates
     assert scene.cameras[0].sensor.diffraction.f_number == 5.6
+    assert scene.objects[0].material.subsurface_model == "diffusion"
+    # a volumetric plaster's random walks get the independent sampler
+    data["objects"][0]["material"] = {"type": "plaster", "subsurface_model": "volumetric"}
+    out = realism.apply_realism(data)
+    assert out["objects"][0]["material"]["mean_free_path_mm"] == 0.1
+    assert out["render"]["sampler"] == "independent"
 
 
 def test_the_scene_s_own_keys_win():

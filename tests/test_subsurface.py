@@ -1,7 +1,9 @@
 """Subsurface scattering of plaster (material.mean_free_path_mm): a flat slab under projected
 sinusoidal stripes keeps the modulation that Jensen et al. 2001's model predicts (dipole
-diffusion plus single scattering), it is as bright as the exact transport theory says, and its
-truth layers are those of the same slab with a Lambertian surface."""
+diffusion plus single scattering), in both models — ``volumetric`` (random walks in a medium;
+as bright as the exact transport theory says) and ``diffusion`` (the dipole's kernel over a
+Lambertian render; as bright as the Lambertian slab, and as noise-free) — and its truth layers
+are those of the same slab with a Lambertian surface."""
 
 from __future__ import annotations
 
@@ -13,7 +15,8 @@ from generator import io
 from generator.dataset import reader as dataset
 from generator.errors import UserError
 from generator.pipeline import render_dataset
-from generator.render.scene import SUBSURFACE_MAX_DEPTH, integrator_dict, medium_dict
+from generator.render import subsurface as diffusion
+from generator.render.scene import SUBSURFACE_MAX_DEPTH, bsdf_dict, integrator_dict, medium_dict
 from generator.scene import subsurface
 from generator.scene.load import scene_from_data
 
@@ -58,19 +61,134 @@ def _scene(material: dict, patterns: dict[str, str]) -> dict:
 def slabs(tmp_path_factory, mitsuba):
     """The slab rendered twice: Lambertian plaster and subsurface plaster, same light."""
     tmp = tmp_path_factory.mktemp("subsurface")
+    patterns = _patterns(tmp)
+    out = {}
+    for kind, material in (("lambert", {"type": "plaster", "albedo": ALBEDO}),
+                           ("subsurface", {"type": "plaster", "albedo": ALBEDO, "mean_free_path_mm": MFP_MM,
+                                           "subsurface_model": "volumetric"})):
+        path = tmp / f"{kind}.yaml"
+        path.write_text(yaml.safe_dump(_scene(material, patterns)))
+        out[kind] = dataset.load(render_dataset(path, tmp / kind))
+    return out
+
+
+def _patterns(tmp) -> dict[str, str]:
+    """The white frame and one stripe frame per period, written to ``tmp``: shot name → file."""
     patterns = {"white": "white.exr"}
     io.write_exr_rgb(tmp / "white.exr", _pattern(None))
     for p in PERIODS_MM:
         name = f"p{p:g}".replace(".", "_")
         io.write_exr_rgb(tmp / f"{name}.exr", _pattern(p))
         patterns[name] = f"{name}.exr"
+    return patterns
+
+
+# The diffusion model's slab is seen 16 mm square (0.125 mm pixels): its kernel reaches 5.4 mm
+# (99 % of the light at ℓ' = 0.3 mm), which the 1 mm tall strip above would cut.
+WIDE_PX, WIDE_MM = 128, 16.0
+FINE_MFP_MM = 0.05  # pixels 2.5 times ℓ': the kernel's core lies within one pixel
+
+
+TILT_DEG = 60  # the tilted view: pixels see patches twice as long along x
+
+
+def _wide(material: dict, patterns: dict[str, str], tilt_deg: float = 0) -> dict:
+    scene = _scene(material, patterns)
+    if tilt_deg:  # the camera turned about y, looking at the slab's centre
+        t = np.radians(tilt_deg)
+        scene["cameras"][0]["pose"] = {"position": [DIST * float(np.sin(t)), 0.0, DIST * float(np.cos(t))],
+                                       "look_at": [0, 0, 0], "up": [0, 1, 0]}
+    f = DIST * WIDE_PX / (WIDE_MM * 1e-3)
+    c = (WIDE_PX - 1) / 2
+    scene["cameras"][0]["intrinsics"] = {"width": WIDE_PX, "height": WIDE_PX, "fx": f, "fy": f, "cx": c, "cy": c}
+    scene["render"] = {"spp": 64, "seed": 0, "pack_channels": False}  # ldsampler: Lambertian renders
+    return scene
+
+
+@pytest.fixture(scope="module")
+def wide(tmp_path_factory, mitsuba):
+    """The wide slab: Lambertian, and with the diffusion model at ℓ' = 0.3 mm and 0.05 mm; and
+    seen TILT_DEG off its normal, Lambertian and at ℓ' = 0.3 mm."""
+    tmp = tmp_path_factory.mktemp("diffusion")
+    patterns = _patterns(tmp)
     out = {}
-    for kind, material in (("lambert", {"type": "plaster", "albedo": ALBEDO}),
-                           ("subsurface", {"type": "plaster", "albedo": ALBEDO, "mean_free_path_mm": MFP_MM})):
+    for kind, mfp, tilt in (("lambert", None, 0), ("coarse", MFP_MM, 0), ("fine", FINE_MFP_MM, 0),
+                            ("tilted_lambert", None, TILT_DEG), ("tilted", MFP_MM, TILT_DEG)):
+        material = {"type": "plaster", "albedo": ALBEDO, **({"mean_free_path_mm": mfp} if mfp else {})}
         path = tmp / f"{kind}.yaml"
-        path.write_text(yaml.safe_dump(_scene(material, patterns)))
+        path.write_text(yaml.safe_dump(_wide(material, patterns, tilt)))
         out[kind] = dataset.load(render_dataset(path, tmp / kind))
     return out
+
+
+def _wide_modulation(data, image: np.ndarray, period_mm: float) -> float:
+    """Amplitude / mean of the least-squares sinusoid of the known period against the slab's x
+    (the truth's position) over the central 64 rows and 96 columns of the wide view."""
+    x = data.truth("cam", "position")[32:96, 16:112, 0].astype(np.float64).ravel() * 1e3 / period_mm
+    design = np.stack([np.ones_like(x), np.cos(2 * np.pi * x), np.sin(2 * np.pi * x)], axis=1)
+    c = np.linalg.lstsq(design, image[32:96, 16:112, 0].astype(np.float64).ravel(), rcond=None)[0]
+    return float(np.hypot(c[1], c[2]) / c[0])
+
+
+@pytest.mark.parametrize("kind, mfp, tolerance", [("coarse", MFP_MM, 0.012), ("fine", FINE_MFP_MM, 0.02),
+                                                  ("tilted", MFP_MM, 0.015)])
+def test_diffusion_model_keeps_jensen_s_modulation(wide, kind, mfp, tolerance):
+    """Measured (64 spp): ℓ' = 0.3 mm 0.146, 0.221, 0.402, 0.645 at periods 0.5, 1, 2, 4 mm against
+    the model's 0.147, 0.223, 0.402, 0.638; ℓ' = 0.05 mm (pixels 2.5 ℓ') 0.530, 0.754, 0.910, 0.975
+    against 0.539, 0.761, 0.906, 0.971; seen 60° off the normal (the Lambertian keeps only 0.56 at
+    0.5 mm) 0.156, 0.220, 0.399, 0.640: the kernel is the model, and its distances are the
+    surface's, so only the pixels' discretisation (each pixel's patch weighted by R_d's mean over
+    an annulus) parts them."""
+    albedo = subsurface.single_scattering_albedo(ALBEDO)
+    base = "tilted_lambert" if kind == "tilted" else "lambert"
+    for p in PERIODS_MM:
+        shot = "cam__" + f"p{p:g}".replace(".", "_")
+        lambert = _wide_modulation(wide[base], wide[base].image(shot), p)
+        measured = _wide_modulation(wide[kind], wide[kind].image(shot), p) / lambert
+        theory = float(subsurface.jensen_modulation(albedo, mfp, p))
+        assert measured == pytest.approx(theory, abs=tolerance), (p, measured, theory)
+
+
+def test_diffusion_keeps_uniform_light_and_adds_no_noise(wide):
+    """Under white light the diffused slab is the Lambertian one (normalised kernel; measured
+    1.00001) and as flat: float32 round-off (≈1e-6) where the random walks of the volumetric
+    model leave about 1e-2 at these spp."""
+    lam = wide["lambert"].image("cam__white")[16:112, 16:112, 0].astype(np.float64)
+    for kind in ("coarse", "fine"):
+        sub = wide[kind].image("cam__white")[16:112, 16:112, 0].astype(np.float64)
+        assert sub.mean() / lam.mean() == pytest.approx(1.0, abs=1e-4)
+        assert sub.std() / sub.mean() < 1e-5 and lam.std() / lam.mean() < 1e-5
+    # the truth is the surface's, whatever the model
+    for layer in ("depth", "position", "normal_world", "projector_lcd_uv"):
+        np.testing.assert_array_equal(wide["coarse"].truth("cam", layer), wide["lambert"].truth("cam", layer))
+
+
+def test_numpy_and_drjit_sums_agree(wide, mitsuba):
+    """The kernel's numpy path (scalar_rgb) and its drjit path give the same image."""
+    mi, dr, _ = mitsuba
+    data = wide["lambert"]
+    image = data.image("cam__p0_5")[40:72, 40:72]
+    depth = data.truth("cam", "depth")[40:72, 40:72]
+    f, c = DIST * WIDE_PX / (WIDE_MM * 1e-3), (WIDE_PX - 1) / 2 - 40  # the crop's principal point
+    K = np.array([[f, 0, c], [0, f, c], [0, 0, 1]])
+    areas = diffusion.pixel_areas(depth, data.truth("cam", "normal_camera")[40:72, 40:72], K)
+    labels = data.truth("cam", "objects")[40:72, 40:72]
+    position = data.truth("cam", "position")[40:72, 40:72]
+    kernel, radius_m = diffusion.scene_kernels(scene_from_data(_wide(
+        {"type": "plaster", "albedo": ALBEDO, "mean_free_path_mm": FINE_MFP_MM}, {"w": "w.exr"})))[1]
+    radius = diffusion.window({1: radius_m}, areas, labels)
+    # a face-on slab's pixels all see 0.125 mm squares: the 99 % radius (0.90 mm) in those
+    np.testing.assert_allclose(np.sqrt(areas), WIDE_MM / WIDE_PX * 1e-3, rtol=1e-5)
+    assert radius == np.ceil(radius_m / (WIDE_MM / WIDE_PX * 1e-3)) == 8
+    offs = diffusion.offsets(radius)
+    table = np.zeros((3, 5), np.float32)
+    table[1] = (1.0, kernel.z_r, kernel.z_v, kernel.sigma, kernel.total)
+    args = (image, np.nan_to_num(position).astype(np.float32), labels.astype(np.uint32),
+            np.nan_to_num(areas).astype(np.float32), table, offs)
+    jit = diffusion._sum_jit(mi, dr, *args)
+    ref = diffusion._sum_numpy(*args)
+    for a, b in zip(jit, ref):
+        np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-9)
 
 
 def _modulation(image: np.ndarray, period_mm: float) -> float:
@@ -124,6 +242,31 @@ def test_truth_is_the_surface_not_the_medium(slabs):
     assert np.all(np.isfinite(sub.truth("cam", "depth"))) and sub.truth("cam", "depth").max() < DIST + 1e-4
 
 
+def test_dipole_tail_closed_form():
+    """dipole_tail integrates R_d: against a numerical quadrature of Jensen's R_d(r), and its
+    radius of 99 % (5.38 mm at ℓ' = 0.3 mm, ϖ = 0.9939) scales with ℓ'."""
+    w = subsurface.single_scattering_albedo(ALBEDO)
+    z_r, z_v, sigma = subsurface.dipole(w, MFP_MM)
+    r = np.linspace(0, 60, 600001)
+
+    def rd(s):
+        return sum(z * (1 + sigma * np.hypot(s, z)) * np.exp(-sigma * np.hypot(s, z)) / np.hypot(s, z) ** 3
+                   for z in (z_r, z_v))
+
+    f = rd(r) * r
+    cumulative = np.concatenate([[0], np.cumsum((f[1:] + f[:-1]) / 2 * np.diff(r))])
+    for x in (0.1, 0.3, 1.0, 3.0):
+        inside = np.interp(x, r, cumulative) / cumulative[-1]
+        assert 1 - subsurface.dipole_tail(w, MFP_MM, x) == pytest.approx(inside, abs=2e-4)
+    radius = subsurface.diffusion_radius(w, MFP_MM)
+    assert subsurface.dipole_tail(w, MFP_MM, radius) == pytest.approx(0.01, abs=1e-9)
+    assert radius == pytest.approx(5.38, abs=0.01)
+    assert subsurface.diffusion_radius(w, 0.1) == pytest.approx(radius / 3, rel=1e-9)
+    # single scattering's share: ϖ/8 of Jensen's total
+    assert subsurface.single_scattering_share(w, MFP_MM) == pytest.approx(
+        w / 8 / float(subsurface.jensen_reflectance(w, MFP_MM, 0.0)), rel=1e-12)
+
+
 def test_h_function_and_albedo_inversion():
     # Chandrasekhar's tabulated H(1) = 2.9078 for conservative isotropic scattering
     assert float(subsurface.chandrasekhar_h(1.0, 1.0)) == pytest.approx(2.9078, abs=1e-3)
@@ -148,6 +291,13 @@ def test_scene_option_and_its_errors():
     scene = _load({"type": "plaster", "mean_free_path_mm": 0.3})
     m = scene.objects[0].material
     assert m.subsurface and m.albedo == 0.8 and m.mean_free_path_mm == 0.3
+    # diffusion unless said: a Lambertian render (path, no medium) that the kernel then blurs
+    assert m.subsurface_model == "diffusion" and m.diffusion and not m.volumetric
+    assert medium_dict(m) is None and integrator_dict(scene)["type"] == "path"
+    assert bsdf_dict(m)["material"]["type"] == "diffuse"
+    scene = _load({"type": "plaster", "mean_free_path_mm": 0.3, "subsurface_model": "volumetric"})
+    m = scene.objects[0].material
+    assert m.volumetric and not m.diffusion and bsdf_dict(m) == {"type": "null"}
     medium = medium_dict(m)
     assert medium["sigma_t"] == pytest.approx(1e3 / 0.3)
     assert medium["albedo"]["value"] == [pytest.approx(subsurface.single_scattering_albedo(0.8))] * 3
@@ -157,6 +307,15 @@ def test_scene_option_and_its_errors():
     assert integrator_dict(plain)["type"] == "path"
     with pytest.raises(UserError, match="mean_free_path_mm: must be > 0"):
         _load({"type": "plaster", "mean_free_path_mm": 0})
+    with pytest.raises(UserError, match="needs mean_free_path_mm") as err:
+        _load({"type": "plaster", "subsurface_model": "diffusion"})
+    assert "objects[0].material.subsurface_model" in str(err.value)
+    with pytest.raises(UserError, match="needs a grey albedo"):
+        _load({"type": "diffuse", "albedo": [0.8, 0.5, 0.5], "mean_free_path_mm": 0.3})
+    assert _load({"type": "diffuse", "albedo": [0.8, 0.5, 0.5], "mean_free_path_mm": 0.3,
+                  "subsurface_model": "volumetric"}).objects[0].material.volumetric
+    with pytest.raises(UserError, match="subsurface_model"):
+        _load({"type": "plaster", "mean_free_path_mm": 0.3, "subsurface_model": "dipole"})
     with pytest.raises(UserError, match="albedo below 1"):
         _load({"type": "diffuse", "albedo": [1.0, 0.5, 0.5], "mean_free_path_mm": 0.3})
     with pytest.raises(UserError, match="a plane has no inside") as err:

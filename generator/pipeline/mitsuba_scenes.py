@@ -22,7 +22,9 @@ from generator.cameras.projector import projector_texture
 from generator.pipeline.pattern_cache import mono
 from generator.pipeline.plan import Plan
 from generator.render.image import render_image
+from generator.render import subsurface
 from generator.render.scene import build_scene, load_sensor, set_projector_texture
+from generator.truth.cast import cast_truth
 from generator.truth.layers import truth_outputs
 
 
@@ -66,6 +68,8 @@ class MitsubaScenes:
         self.positions: dict[str, np.ndarray] = {}  # camera id → its distorted sample positions
         self.rooms = camera_rooms(plan.scene)  # turntable camera id → its step's RoomTurn
         self.turned: list[tuple] = []  # conditions with a room, oldest first
+        self.kernels = subsurface.scene_kernels(plan.scene)  # label → diffusion kernel, radius
+        self.surfaces: dict[str, tuple] = {}  # camera id → its rendered pixels' surface (latest few)
 
     def _forget(self, condition: tuple) -> None:
         """Drop a scene and what is keyed by it (its traversal, by id, goes with it)."""
@@ -123,8 +127,42 @@ def rendered_camera(plan: Plan, camera_id: str) -> PinholeCamera:
     return replace(cam, width=w, height=h, K=K_over, distortion=None)
 
 
+# Cameras whose rendered pixels' surface points (for the subsurface diffusion) are kept at once:
+# a camera's shots come in runs, and one camera of 1360×904 holds about 25 MB.
+KEEP_SURFACES = 2
+
+
+def _surface(plan: Plan, scenes: MitsubaScenes, camera_id: str, pinhole: PinholeCamera) -> tuple:
+    """(position, labels, areas) of the pixels Mitsuba renders for ``camera_id`` (``pinhole``):
+    ray-cast as its truth is, in the truth's scene of the objects it sees."""
+    if camera_id not in scenes.surfaces:
+        mi_scene = scenes.get(None, plan.objects_in_view(camera_id), scenes.rooms.get(camera_id))
+        maps = cast_truth(scenes.mi, scenes.dr, mi_scene, pinhole, len(plan.scene.objects))
+        areas = subsurface.pixel_areas(maps["depth"], maps["normal_camera"], pinhole.K)
+        while len(scenes.surfaces) >= KEEP_SURFACES:
+            scenes.surfaces.pop(next(iter(scenes.surfaces)))
+        scenes.surfaces[camera_id] = (maps["position"], maps["objects"], areas)
+    return scenes.surfaces[camera_id]
+
+
+def diffuse_subsurface(plan: Plan, scenes: MitsubaScenes, camera_id: str, pinhole: PinholeCamera,
+                       image: np.ndarray) -> np.ndarray:
+    """``image`` (rendered for ``pinhole``) with the subsurface diffusion of the objects whose
+    material has ``subsurface_model: diffusion`` (generator.render.subsurface); unchanged if none."""
+    if not scenes.kernels:
+        return image
+    position, labels, areas = _surface(plan, scenes, camera_id, pinhole)
+    seen = {k: v for k, v in scenes.kernels.items() if np.any(labels == k)}
+    if not seen:
+        return image
+    kernels = {label: kernel for label, (kernel, _) in seen.items()}
+    radius = subsurface.window({label: r for label, (_, r) in seen.items()}, areas, labels)
+    return subsurface.diffuse(scenes.mi, scenes.dr, image, position, labels, areas, kernels, radius)
+
+
 def render_unit(plan: Plan, scenes: MitsubaScenes, unit) -> np.ndarray:
-    """(H, W, 3) float32 linear radiance of one render unit.
+    """(H, W, 3) float32 linear radiance of one render unit, with the subsurface diffusion of
+    ``subsurface_model: diffusion`` materials applied (:func:`diffuse_subsurface`).
 
     A camera with lens distortion is rendered as an oversampled pinhole image covering the whole
     distorted frame (:func:`rendered_camera`), then resampled exactly into the distorted pixels
@@ -137,6 +175,7 @@ def render_unit(plan: Plan, scenes: MitsubaScenes, unit) -> np.ndarray:
     sensor = load_sensor(scenes.mi, scenes.dr, pinhole, s.spp, s.sampler)
     image = render_image(scenes.mi, scenes.get(unit), sensor, s.spp, plan.seeds[first.id])
     del sensor  # its film and sampler state: released with the drjit cache below
+    image = diffuse_subsurface(plan, scenes, first.camera, pinhole, image)
     release_memory(scenes.dr)
     if cam.distortion is None:
         return image

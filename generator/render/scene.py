@@ -245,9 +245,11 @@ SUBSURFACE_MAX_DEPTH = 256
 
 
 def bsdf_dict(material: cfg.Material) -> dict:
-    """The surface's BSDF: two-sided Lambertian, or an index-matched boundary (``null``) for a
-    subsurface material, whose light transport is its interior medium (medium_dict)."""
-    if material.subsurface:
+    """The surface's BSDF: two-sided Lambertian (also under a ``diffusion`` subsurface material,
+    whose kernel is applied to the render: generator.render.subsurface), or an index-matched
+    boundary (``null``) for a ``volumetric`` one, whose light transport is its interior medium
+    (medium_dict)."""
+    if material.volumetric:
         return {"type": "null"}
     # Two-sided so that a plane given with its normal away from a camera is still lit;
     # for closed solids it changes nothing.
@@ -255,10 +257,10 @@ def bsdf_dict(material: cfg.Material) -> dict:
 
 
 def medium_dict(material: cfg.Material) -> dict | None:
-    """The interior medium of a subsurface material (None for a Lambertian one): homogeneous,
+    """The interior medium of a volumetric subsurface material (None for others): homogeneous,
     isotropic, σt = 1/ℓ' per metre, and per channel the single-scattering albedo ϖ that reflects
     the material's albedo (generator.scene.subsurface.single_scattering_albedo)."""
-    if not material.subsurface:
+    if not material.volumetric:
         return None
     albedo = tuple(single_scattering_albedo(c) for c in material.rgb)
     return {"type": "homogeneous", "sigma_t": 1e3 / material.mean_free_path_mm, "albedo": _rgb(albedo),
@@ -267,9 +269,9 @@ def medium_dict(material: cfg.Material) -> dict | None:
 
 def integrator_dict(scene: cfg.Scene, objects: tuple[str, ...] | None = None) -> dict:
     """``path`` with render.max_depth; ``volpath`` with at least SUBSURFACE_MAX_DEPTH when an
-    object shown (``objects``, all if None) has a subsurface material."""
+    object shown (``objects``, all if None) has a volumetric subsurface material."""
     shown = [o for o in scene.objects if objects is None or o.id in objects]
-    if any(o.material.subsurface for o in shown):
+    if any(o.material.volumetric for o in shown):
         return {"type": "volpath", "max_depth": max(scene.render.max_depth, SUBSURFACE_MAX_DEPTH),
                 "hide_emitters": False}
     return {"type": "path", "max_depth": scene.render.max_depth, "hide_emitters": False}

@@ -65,6 +65,10 @@ class Material:
     # Reduced mean free path ℓ' = 1/σt' of subsurface scattering in millimetres; omitted: none
     # (a Lambertian surface). The object must be closed (not a plane).
     mean_free_path_mm: float | None = None
+    # How the subsurface light is rendered (with mean_free_path_mm; filled in as diffusion):
+    # "diffusion", the dipole's kernel over a Lambertian render (no Monte-Carlo noise; a grey
+    # albedo), or "volumetric", random walks in a medium (exact transport, noisy: needs many spp).
+    subsurface_model: Literal["diffusion", "volumetric"] | None = None
 
     @classmethod
     def _coerce(cls, value: Any) -> Any:
@@ -80,6 +84,8 @@ class Material:
             raise UserError("a diffuse material needs an albedo (a number or [r, g, b] in [0, 1])")
         if isinstance(value, dict) and value.get("type", "plaster") == "plaster" and "albedo" not in value:
             value = {**value, "albedo": PLASTER_ALBEDO}  # filled in, so the resolved scene shows it
+        if isinstance(value, dict) and value.get("mean_free_path_mm") is not None and "subsurface_model" not in value:
+            value = {**value, "subsurface_model": "diffusion"}
         return value
 
     def _check(self, fail) -> None:
@@ -88,11 +94,27 @@ class Material:
         check_positive(fail, "mean_free_path_mm", self.mean_free_path_mm)
         if self.mean_free_path_mm is not None and max(self.rgb) >= 1:
             fail("albedo", f"a subsurface material needs an albedo below 1 (some absorption), got {self.albedo}")
+        if self.subsurface_model is not None and self.mean_free_path_mm is None:
+            fail("subsurface_model", f"{self.subsurface_model!r} needs mean_free_path_mm (how far light travels "
+                 "below the surface); without it the surface is Lambertian")
+        if self.subsurface_model == "diffusion" and self.mean_free_path_mm is not None and not self.is_grey:
+            fail("subsurface_model", f"diffusion blurs with one kernel per object and needs a grey albedo, got "
+                 f"{self.albedo}: give one number, or subsurface_model: volumetric for a coloured material")
 
     @property
     def subsurface(self) -> bool:
         """Whether light scatters below the surface (``mean_free_path_mm`` is set)."""
         return self.mean_free_path_mm is not None
+
+    @property
+    def volumetric(self) -> bool:
+        """Subsurface light rendered as random walks in an interior medium (volpath)."""
+        return self.subsurface and self.subsurface_model == "volumetric"
+
+    @property
+    def diffusion(self) -> bool:
+        """Subsurface light as the dipole's kernel over a Lambertian render (generator.render.subsurface)."""
+        return self.subsurface and self.subsurface_model != "volumetric"
 
     @property
     def rgb(self) -> Vec3:

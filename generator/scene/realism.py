@@ -12,8 +12,9 @@ that key itself (the scene's own value always wins, key by key):
   inverse camera from fewer, less precise observations) and a ``lens`` (:data:`PROJECTOR_LENS`)
   focused at the distance of its ``look_at``;
 - every plaster object that has an inside (not a ``plane``): subsurface scattering with the
-  reduced mean free path :data:`MEAN_FREE_PATH_MM`, and ``render.sampler: independent``
-  (the sampler subsurface needs);
+  reduced mean free path :data:`MEAN_FREE_PATH_MM` (the noise-free ``diffusion`` model unless the
+  scene says ``subsurface_model: volumetric``, which also gets ``render.sampler: independent``,
+  the sampler its random walks need);
 - every test article (gentle sine, angular planes, protruding sine): the print's ``layers`` and
   ``roughness`` (:data:`LAYERS`, :data:`ROUGHNESS`).
 
@@ -83,7 +84,7 @@ def apply_realism(data: Any, file: str | None = None) -> Any:
         projector.setdefault("calibration", dict(PROJECTOR_CALIBRATION))
         if "lens" not in projector:
             projector["lens"] = dict(PROJECTOR_LENS, focus_distance=_focus_distance(projector, i, file))
-    subsurface = False
+    volumetric = False
     for obj in _items(data, "objects", file):
         if obj.get("shape") in ARTICLES:
             obj.setdefault("layers", dict(LAYERS))
@@ -95,8 +96,9 @@ def apply_realism(data: Any, file: str | None = None) -> Any:
         material.setdefault("albedo", PLASTER_ALBEDO)
         material.setdefault("mean_free_path_mm", MEAN_FREE_PATH_MM)  # null in the scene: stays off
         obj["material"] = material
-        subsurface |= material["mean_free_path_mm"] is not None
-    if subsurface:
+        # the random walks of a volumetric material need the independent sampler; diffusion does not
+        volumetric |= material["mean_free_path_mm"] is not None and material.get("subsurface_model") == "volumetric"
+    if volumetric:
         render = data.setdefault("render", {})
         if isinstance(render, dict):
             render.setdefault("sampler", "independent")

@@ -106,3 +106,45 @@ def jensen_modulation(albedo: float, mean_free_path: float, period: float | np.n
     surface's (which keeps all of it): jensen_reflectance at 1/period over that at 0."""
     period = np.asarray(period, dtype=np.float64)
     return jensen_reflectance(albedo, mean_free_path, 1 / period) / jensen_reflectance(albedo, mean_free_path, 0.0)
+
+
+# -- the diffusion model as a kernel over the surface (material.subsurface_model: diffusion) ---------
+
+def dipole(albedo: float, mean_free_path: float) -> tuple[float, float, float]:
+    """(z_r, z_v, σtr) of Jensen et al.'s dipole at an index-matched boundary: the depths of the
+    real and virtual sources and the effective transport coefficient, in the unit of
+    ``mean_free_path`` (ℓ') and its inverse; ``albedo`` is the single-scattering albedo ϖ."""
+    z_r = mean_free_path
+    return z_r, z_r * (1 + 4 / 3), math.sqrt(3 * (1 - albedo)) / mean_free_path
+
+
+def single_scattering_share(albedo: float, mean_free_path: float) -> float:
+    """The share of the reflected light that single scattering returns where it entered (ϖ/8
+    of Jensen's total reflectance at uniform light); the rest is the dipole's diffusion."""
+    return float(albedo / 8 / jensen_reflectance(albedo, mean_free_path, 0.0))
+
+
+def dipole_tail(albedo: float, mean_free_path: float, r: float | np.ndarray) -> np.ndarray:
+    """The share of the dipole's diffuse reflectance R_d that leaves the surface farther than
+    ``r`` from where the light entered (1 at r = 0, → 0 far away).
+
+    Closed form: ∫ R_d 2πs ds from r to ∞ is (ϖ/2)·Σ z·e^{−σtr·d}/d over both poles, with
+    d = √(r² + z²) (the antiderivative of z(1 + σtr·d)·e^{−σtr·d}/d³ · s ds is −z·e^{−σtr·d}/d),
+    and the total at r = 0 is (ϖ/2)·Σ e^{−σtr·z}.
+    """
+    z_r, z_v, sigma = dipole(albedo, mean_free_path)
+    r = np.asarray(r, dtype=np.float64)
+    g = sum(z * np.exp(-sigma * np.hypot(r, z)) / np.hypot(r, z) for z in (z_r, z_v))
+    return g / (math.exp(-sigma * z_r) + math.exp(-sigma * z_v))
+
+
+def diffusion_radius(albedo: float, mean_free_path: float, share: float = 0.99) -> float:
+    """The radius within which ``share`` of the dipole's diffuse reflectance leaves the surface
+    (same unit as ``mean_free_path``), by bisection on :func:`dipole_tail`."""
+    lo, hi = 0.0, mean_free_path
+    while dipole_tail(albedo, mean_free_path, hi) > 1 - share:
+        hi *= 2
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if dipole_tail(albedo, mean_free_path, mid) > 1 - share else (lo, mid)
+    return hi
