@@ -21,8 +21,8 @@ from generator.cameras.distortion import distorted_sample_positions, oversampled
 from generator.cameras.projector import projector_texture
 from generator.pipeline.pattern_cache import mono
 from generator.pipeline.plan import Plan
-from generator.render.image import render_image
 from generator.render import subsurface
+from generator.render.image import render_image
 from generator.render.scene import build_scene, load_sensor, set_projector_texture
 from generator.truth.cast import cast_truth
 from generator.truth.layers import truth_outputs

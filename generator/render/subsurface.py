@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from generator.scene.subsurface import dipole, diffusion_radius, single_scattering_albedo, single_scattering_share
+from generator.scene.subsurface import diffusion_radius, dipole, single_scattering_albedo, single_scattering_share
 
 # Offsets whose neighbours one kernel launch sums (the same compiled kernel for every group:
 # the offsets are opaque parameters, so a render compiles it once).
