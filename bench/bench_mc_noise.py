@@ -1,6 +1,6 @@
 """Monte-Carlo noise of the realistic laboratory, source by source, against the sensor's noise.
 
-Run by hand, never in CI (about 3 minutes on 2 cores at the default scale):
+Run by hand, never in CI (about a minute on 2 cores at the default scale):
 
     .venv/bin/python bench/bench_mc_noise.py                 # scale 0.25 of the 2448×2048 rig
     .venv/bin/python bench/bench_mc_noise.py --scale 0.5
@@ -10,8 +10,9 @@ where the second is not far below the first, a study measures the renderer, not 
 The scene is the distance study's (studies/acquisition_distance.py: a plaster ball 6 cm before
 a wall, lit by the projector's speckle and a dim room) at one rig distance, 0.7 m, in four
 versions: ideal; with only the projector's lens of ``realism: realistic`` (defocus); with only
-its subsurface plaster (ℓ' = 0.1 mm, albedo 0.8, ``sampler: independent``, which makes the
-scene render with volpath); and fully realistic. Each renders at 16 and 64 spp with the same
+its subsurface plaster (ℓ' = 0.1 mm, albedo 0.8), rendered ``volumetric`` (volpath, with the
+``sampler: independent`` its random walks need) and ``diffusion`` (the dipole's kernel over
+the Lambertian render, generator.render.subsurface); and fully realistic (diffusion). Each renders at 16 and 64 spp with the same
 seed; the left camera's linear radiance (the EXR, before the sensor) gives, per object, the
 robust relative noise of the 16-spp image: NMAD(I₁₆ − I₆₄) / √(1 + 16/64) / median(I₆₄) (the
 two renders' noises are independent, and the 64-spp one has a quarter of the variance).
@@ -19,11 +20,13 @@ Beside it: the relative shot and read noise that the study's sensor (full well 1
 noise 8 e⁻, exposed at the 99.5th percentile) adds at the same pixels, median over the object.
 
 Measured (scale 0.25, 2 cores): relative MC noise at 16 spp, ball / wall: ideal 0.007 / 0.003,
-defocus 0.014 / 0.003, subsurface 0.432 / 0.188, realistic 0.432 / 0.189; the sensor's noise is
+defocus 0.014 / 0.003, volumetric subsurface 0.432 / 0.188 (the realistic preset rendered
+volumetric, as it was before the diffusion model, gave 0.432 / 0.189); the sensor's noise is
 about 0.01–0.02. The subsurface random walks (and the independent sampler they need, which no
 longer stratifies the pixel's area over the speckle) are the whole of it; the projector's
 lens adds little. Noise falls as 1/√spp, so the ball would need about (0.43 / 0.01)² × 16 ≈
-30,000 spp to come under the sensor's.
+30,000 spp to come under the sensor's. The diffusion model adds none: diffusion
+0.008 / 0.003 and realistic (with it) 0.014 / 0.003, at or below the sensor's 0.014 / 0.012.
 """
 
 from __future__ import annotations
@@ -50,17 +53,19 @@ SPP = (16, 64)
 
 
 def cases(scale: float) -> dict[str, dict]:
-    """The four scenes: ideal, its projector lens only, its subsurface plaster only, realistic."""
+    """The five scenes: ideal, its projector lens only, its subsurface plaster only (volumetric,
+    with the independent sampler it needs; and diffusion), realistic (with diffusion)."""
     base = study.scene(scale, [0.7])
     real = apply_realism({**copy.deepcopy(base), "realism": "realistic"})
-    defocus, subsurface = copy.deepcopy(base), copy.deepcopy(base)
+    defocus, volumetric, diffusion = copy.deepcopy(base), copy.deepcopy(base), copy.deepcopy(base)
     for p, rp in zip(defocus["projectors"], real["projectors"]):
         p["lens"] = rp["lens"]
-    for o, ro in zip(subsurface["objects"], real["objects"]):
+    for o, vo, ro in zip(diffusion["objects"], volumetric["objects"], real["objects"]):
         if "material" in ro and "material" not in o:
-            o["material"] = ro["material"]
-    subsurface["render"]["sampler"] = real["render"]["sampler"]
-    return {"ideal": base, "defocus": defocus, "subsurface": subsurface, "realistic": real}
+            o["material"] = dict(ro["material"], subsurface_model="diffusion")
+            vo["material"] = dict(ro["material"], subsurface_model="volumetric")
+    volumetric["render"]["sampler"] = "independent"
+    return {"ideal": base, "defocus": defocus, "volumetric": volumetric, "diffusion": diffusion, "realistic": real}
 
 
 def linear_image(ds, camera: str) -> np.ndarray:
