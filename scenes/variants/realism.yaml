@@ -9,6 +9,7 @@
 #   plasterbench plan   scenes/benchmark.yaml --variants scenes/variants/realism.yaml
 #   plasterbench render scenes/benchmark.yaml --variants scenes/variants/realism.yaml --preview
 #
-# Subsurface scattering renders with volpath (slower than path; docs/conventions.md).
+# Subsurface scattering is the noise-free diffusion model (a kernel over each Lambertian
+# render: about 1 s more per 1360×904 view; docs/conventions.md, "Subsurface scattering").
 axes:
   realism: {path: realism, values: [ideal, realistic]}
