@@ -63,12 +63,33 @@ def pair_shots(ds: Dataset, pair: str, index: int = 0) -> tuple[str, str]:
     return s0[index].id, s1[index].id
 
 
-def match_pair(ds: Dataset, pair: str, index: int = 0, block: int = BLOCK) -> np.ndarray:
+def jpeg_round_trip(image: np.ndarray, quality: int) -> np.ndarray:
+    """A delivered PNG (uint8 or uint16, grey or RGB) as an 8-bit JPEG of ``quality`` would
+    deliver it (OpenCV's encoder: baseline, 4:2:0 chroma), decoded back to uint8."""
+    import cv2  # lazy, as in sgbm
+
+    scale = 255.0 / (65535.0 if image.dtype == np.uint16 else 255.0)
+    im8 = np.clip(np.round(image.astype(np.float64) * scale), 0, 255).astype(np.uint8)
+    bgr = im8[..., ::-1] if im8.ndim == 3 else im8
+    ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(bgr), [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise RuntimeError("OpenCV could not encode a JPEG")
+    out = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    return out[..., ::-1] if out.ndim == 3 else out
+
+
+def match_pair(ds: Dataset, pair: str, index: int = 0, block: int = BLOCK, jpeg: int | None = None) -> np.ndarray:
     """SGBM's disparity of a dataset's rectified pair in its cam0's pixels (the pair's
-    convention, d = x0 − x1 or y0 − y1), NaN where none."""
+    convention, d = x0 − x1 or y0 − y1), NaN where none. ``jpeg``: match the images as JPEGs of
+    that quality would deliver them (jpeg_round_trip; None: the PNGs as they are)."""
     entry = ds.manifest.pairs[pair]
     shot0, shot1 = pair_shots(ds, pair, index)
-    im0, im1 = (np.clip(np.round(grey8(ds.image(s, "png"))), 0, 255).astype(np.uint8) for s in (shot0, shot1))
+
+    def grey(shot: str) -> np.ndarray:
+        image = ds.image(shot, "png")
+        return grey8(image if jpeg is None else jpeg_round_trip(image, jpeg))
+
+    im0, im1 = (np.clip(np.round(grey(s)), 0, 255).astype(np.uint8) for s in (shot0, shot1))
     d_true = ds.truth(entry.cam0, "disparity")
     lo, n = search_range(d_true)
     if entry.axis == "vertical":

@@ -127,8 +127,10 @@ def minor_registration(transform: dict, centre: np.ndarray) -> bool:
     return abs(transform["scale"] - 1.0) <= 0.02 and transform["rotation_deg"] <= 2.0 and shift <= 0.001
 
 
-def run(out: str | Path, scale: float = 0.15, angles=REDUCED_ANGLES, spp: int = 16, realistic: bool = False) -> dict:
-    """Render, match, back-project, score; returns {"rows": [row per pair], "text": the table}."""
+def run(out: str | Path, scale: float = 0.15, angles=REDUCED_ANGLES, spp: int = 16, realistic: bool = False,
+        jpeg: int | None = None) -> dict:
+    """Render, match, back-project, score; returns {"rows": [row per pair], "text": the table}.
+    ``jpeg``: match JPEG round trips of that quality (common.jpeg_round_trip), not the PNGs."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "scene.yaml"
@@ -137,7 +139,7 @@ def run(out: str | Path, scale: float = 0.15, angles=REDUCED_ANGLES, spp: int = 
     results = ds.root / "results"
     of_pair, centres = {}, {}
     for pair, entry in ds.manifest.pairs.items():
-        points = article_cloud(ds, pair, entry.block, match_pair(ds, pair))
+        points = article_cloud(ds, pair, entry.block, match_pair(ds, pair, jpeg=jpeg))
         if len(points) < 50:
             continue  # SGBM matched (almost) nothing of the article: no mesh, as the paper's failures
         (results / "clouds").mkdir(parents=True, exist_ok=True)
@@ -172,12 +174,12 @@ def run(out: str | Path, scale: float = 0.15, angles=REDUCED_ANGLES, spp: int = 
                      "registered": "no (†)", "E_half": norms["norms"]["E_1/2"], "N": norms["ratio"]["E_1/2"],
                      "transform": None})
     missing = [p for p in ds.manifest.pairs if p not in of_pair]
-    text = report(rows, scale, missing, realistic)
+    text = report(rows, scale, missing, realistic, jpeg)
     (out / "table.txt").write_text(text)
     return {"rows": rows, "text": text, "scores": scores, "dataset": ds.root, "missing": missing}
 
 
-def report(rows: list[dict], scale: float, missing: list[str], realistic: bool = False) -> str:
+def report(rows: list[dict], scale: float, missing: list[str], realistic: bool = False, jpeg: int | None = None) -> str:
     header = ["article", "pair", "B/H", "camera angle [°]", "E_1/2 [mm]", "accuracy 1:N", "registered", "|",
               "paper 1:N (median)"]
     body = []
@@ -196,7 +198,8 @@ def report(rows: list[dict], scale: float, missing: list[str], realistic: bool =
         summary.append([a, *cells])
     lines = [f"Texture paper accuracy (seed 003): E_1/2 after the 7-parameter registration, L = {SCALE_LENGTH} m, "
              f"images {round(2560 * scale)}×{round(1920 * scale)} px (scale {scale:g} of 2560×1920); StereoSGBM; "
-             f"{'realism: realistic' if realistic else 'the ideal laboratory'}.\n",
+             f"{'realism: realistic' if realistic else 'the ideal laboratory'}"
+             f"{f'; matched as JPEGs of quality {jpeg}' if jpeg is not None else ''}.\n",
              f"paper column: the 50th percentile of its cell (camera angle row, B/H column), quoted from {SEED}\n",
              text_table(header, body, digits=3), "\nmedian accuracy per B/H bin (number of pairs):\n",
              text_table(summary_header, summary)]
@@ -248,10 +251,13 @@ def main(argv=None) -> int:
                                                         f"{len(REDUCED_ANGLES)}")
     ap.add_argument("--angles", type=lambda s: [float(x) for x in s.split(",")], default=None,
                     help="intersection angles in degrees, comma-separated (instead of the reduced or --full set)")
+    ap.add_argument("--jpeg", type=int, default=None, metavar="QUALITY",
+                    help="match the images as 8-bit JPEGs of this quality would deliver them (seed 003 saved "
+                         "JPEGs of about 3.5 MB; OpenCV's quality 98 gives 2.4 MB of these images)")
     args = ap.parse_args(argv)
     angles = args.angles or (FULL_ANGLES if args.full else REDUCED_ANGLES)
     return print_result(run(out_folder(args, "texture-accuracy"), args.scale, angles, spp=args.spp,
-                            realistic=args.realistic))
+                            realistic=args.realistic, jpeg=args.jpeg))
 
 
 if __name__ == "__main__":

@@ -141,3 +141,21 @@ def test_triangulation_with_the_delivered_calibration(sweep_pair):
             # σ_C = 0.05 mm, σ_ω = 0.003° (0.045 mm at 0.85 m), σ_f, σ_c of 0.2–0.3 px of ~230 px focal
             # length (about 1 mm at 0.85 m): a shift of tenths of a millimetre to a few millimetres
             assert 1e-5 < np.median(off) < 5e-3, np.median(off)
+
+
+def test_jpeg_round_trip_loses_what_its_quality_says():
+    """common.jpeg_round_trip (texture_accuracy.py --jpeg): an 8-bit JPEG of a 16-bit speckle-like
+    image, decoded back: the error grows as the quality falls, and quality 100 keeps it near one
+    grey level; the 16-bit image is first rounded to 8 bits (what an 8-bit JPEG holds)."""
+    import numpy as np
+    from common import jpeg_round_trip
+
+    rng = np.random.default_rng(0)
+    grey = np.kron(rng.random((48, 64)), np.ones((4, 4)))  # 4-px blobs, 192 × 256 px
+    image = np.repeat((grey * 60000)[..., None], 3, axis=-1).astype(np.uint16)
+    eight = np.round(image / 65535 * 255)
+    errors = {q: float(np.sqrt(np.mean((jpeg_round_trip(image, q).astype(float) - eight) ** 2)))
+              for q in (100, 95, 75)}
+    assert jpeg_round_trip(image, 95).dtype == np.uint8 and jpeg_round_trip(image, 95).shape == image.shape
+    assert errors[100] < 1.0 < errors[95] < errors[75], errors
+    assert jpeg_round_trip(image[..., 0], 90).shape == image.shape[:2]  # one channel stays one
