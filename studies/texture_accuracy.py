@@ -222,7 +222,10 @@ REALISTIC_LAB = """with realism: realistic the clouds are triangulated with the 
   calibration (a bundle adjustment's error), the images have the sensor's noise, mosaic and
   diffraction, the plaster scatters below its surface, the prints have layers and roughness,
   and the projector's lens defocuses the speckle (docs/conventions.md, "The realistic
-  laboratory"); the truth is still exact."""
+  laboratory"); the truth is still exact. After the registration these leave 1:N close to the
+  ideal laboratory's: what the paper has and this laboratory lacks is an error that does not
+  shrink with the baseline (its medians grow 1.65× from B/H 0.05 to 0.75); docs/conventions.md,
+  "What the texture study still lacks"."""
 
 
 WHY = """Where and why the figures differ:
