@@ -199,7 +199,7 @@ def test_validate_never_tracebacks(tmp_path):
     counts: collections.Counter = collections.Counter()
     seen: set[str] = set()
 
-    @settings(max_examples=600, **FUZZ)
+    @settings(max_examples=900, **FUZZ)
     @given(case=fs.validate_cases())
     def check(case):
         counts["documents"] += 1
@@ -220,11 +220,12 @@ def test_validate_never_tracebacks(tmp_path):
 
     refused: dict[str, str] = {}
     check()
-    assert counts["documents"] == 600
-    # both outcomes are common, and the valid ones reach every block type and shape (600 cases:
-    # with 300 a kind or two was sometimes left without a valid one: the draws are derandomized,
-    # yet they differ between a run of this file alone and one after the other test files)
-    assert counts[0] >= 60 and counts[2] >= 300, counts
+    assert counts["documents"] == 900
+    # both outcomes are common, and the valid ones reach every block type and shape (900 cases:
+    # with 300, and in the whole suite after a schema field was added with 600, a kind was
+    # sometimes left without a valid one: the draws are derandomized, yet they differ between a
+    # run of this file alone and one after the other test files — not explained)
+    assert counts[0] >= 90 and counts[2] >= 450, counts
     expected = {f"block:{b}" for b in BLOCK_TYPES} | {f"shape:{s}" for s in SHAPES}
     assert expected <= seen, {kind: refused.get(kind) for kind in sorted(expected - seen)}
 
