@@ -33,7 +33,7 @@ from generator.scene.subsurface import diffusion_radius, dipole, single_scatteri
 # the offsets are opaque parameters, so a render compiles it once).
 GROUP = 16
 # The window's largest radius in pixels: beyond it the kernel's tail is dropped (and the rest
-# renormalised); at the default 99 % share a window this wide needs pixels finer than ℓ'/12.
+# renormalised); the 99 % radius is 17.9 ℓ' (albedo 0.8), so pixels finer than ℓ'/3.6 reach it.
 MAX_RADIUS_PX = 64
 
 

@@ -99,7 +99,7 @@ class Material:
                  "below the surface); without it the surface is Lambertian")
         if self.subsurface_model == "diffusion" and self.mean_free_path_mm is not None and not self.is_grey:
             fail("subsurface_model", f"diffusion blurs with one kernel per object and needs a grey albedo, got "
-                 f"{self.albedo}: give one number, or subsurface_model: volumetric for a coloured material")
+                 f"{list(self.rgb)}: give one number, or subsurface_model: volumetric for a coloured material")
 
     @property
     def subsurface(self) -> bool:
