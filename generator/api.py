@@ -327,7 +327,9 @@ def mitsuba_scene(scene: SceneSource, camera_id: str, *, shot: str | None = None
     manifest's ``shots[i].seed``) gives the dataset's linear radiance (``images/<shot>.exr``).
     Exceptions: a camera with lens distortion gets the oversampled pinhole sensor the pipeline
     renders before resampling into the distorted pixels; a shot packed with others
-    (``render.pack_channels``) shows its own frame alone, so it matches only up to noise.
+    (``render.pack_channels``) shows its own frame alone, so it matches only up to noise; an
+    object with ``subsurface_model: diffusion`` renders Lambertian here, and the pipeline then
+    applies its kernel (generator.pipeline.mitsuba_scenes.diffuse_subsurface).
     Rectified cameras have no sensor: their images are resampled from the original camera's.
     """
     the_plan = plan(scene, spp=spp, seed=seed, resolution_scale=resolution_scale, base_dir=base_dir)
