@@ -172,7 +172,8 @@ def test_numpy_and_drjit_sums_agree(wide, mitsuba):
     f, c = DIST * WIDE_PX / (WIDE_MM * 1e-3), (WIDE_PX - 1) / 2 - 40  # the crop's principal point
     K = np.array([[f, 0, c], [0, f, c], [0, 0, 1]])
     areas = diffusion.pixel_areas(depth, data.truth("cam", "normal_camera")[40:72, 40:72], K)
-    labels = data.truth("cam", "objects")[40:72, 40:72]
+    labels = data.truth("cam", "objects")[40:72, 40:72].copy()
+    labels[:, :5] = 0  # a band without the object: the drjit path skips it, numpy masks it
     position = data.truth("cam", "position")[40:72, 40:72]
     kernel, radius_m = diffusion.scene_kernels(scene_from_data(_wide(
         {"type": "plaster", "albedo": ALBEDO, "mean_free_path_mm": FINE_MFP_MM}, {"w": "w.exr"})))[1]
@@ -189,6 +190,7 @@ def test_numpy_and_drjit_sums_agree(wide, mitsuba):
     ref = diffusion._sum_numpy(*args)
     for a, b in zip(jit, ref):
         np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-9)
+    assert np.all(jit[0][:, :5] == 0) and np.all(jit[2][:, :5] == 1) and np.all(jit[0][:, 5:] > 0)
 
 
 def _modulation(image: np.ndarray, period_mm: float) -> float:

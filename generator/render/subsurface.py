@@ -17,7 +17,8 @@ material's albedo, as the Lambertian one does; a sinusoidal irradiance keeps Jen
 (tests/test_subsurface.py). docs/conventions.md ("Subsurface scattering") has what it leaves out.
 
 The sum runs as a drjit kernel in the render's own variant (llvm or cuda), a few offsets at a
-time; ``scalar_rgb`` runs it in numpy (slow: for tests and machines without LLVM).
+time, over the diffusing objects' pixels only; ``scalar_rgb`` runs it in numpy (slow: for tests
+and machines without LLVM).
 """
 
 from __future__ import annotations
@@ -169,25 +170,38 @@ def _sum_numpy(img, pos, lab, area, table, offs):
 
 
 def _sum_jit(mi, dr, img, pos, lab, area, table, offs):
-    """Σ w and Σ w·L over ``offs``, and the self weight: drjit kernels of GROUP offsets each."""
+    """Σ w and Σ w·L over ``offs``, and the self weight: drjit kernels of GROUP offsets each, over
+    the pixels of diffusing objects only (the rest of the image keeps Σ w = 0, self weight 1)."""
     H, W = lab.shape
-    Float, UInt, Int = mi.Float, mi.UInt32, mi.Int32
     N = H * W
-    idx = dr.arange(UInt, N)
+    flat = lab.ravel()
+    act = np.flatnonzero(table[flat, 0] > 0).astype(np.uint32)
+    acc_w_out, acc_out, self_out = np.zeros(N, np.float32), np.zeros((N, 3), np.float32), np.ones(N, np.float32)
+    if len(act):
+        acc_w, acc, self_w = _sum_jit_lanes(mi, dr, img, pos, flat, area, table, offs, act, W, H)
+        acc_w_out[act], acc_out[act], self_out[act] = acc_w, acc, self_w
+    return acc_w_out.reshape(H, W), acc_out.reshape(H, W, 3), self_out.reshape(H, W)
+
+
+def _sum_jit_lanes(mi, dr, img, pos, flat, area, table, offs, act, W, H):
+    """:func:`_sum_jit` for the pixels ``act`` (flat indices, all of diffusing objects)."""
+    Float, UInt, Int = mi.Float, mi.UInt32, mi.Int32
+    idx = UInt(act)
     x, y = Int(idx % W), Int(idx // W)
-    labels = UInt(lab.ravel())
+    labels = UInt(flat)
     areas = Float(area.ravel())
     P = [Float(np.ascontiguousarray(pos[..., c].ravel())) for c in range(3)]
     L = [Float(np.ascontiguousarray(img[..., c].ravel())) for c in range(3)]
     T = [Float(np.ascontiguousarray(table[:, c])) for c in range(5)]
-    lab_i = labels
-    on, z_r, z_v, sigma, total = (dr.gather(Float, t, lab_i) for t in T)
-    active = on > 0
+    lab_i = dr.gather(UInt, labels, idx)
+    P_i = [dr.gather(Float, P[c], idx) for c in range(3)]
+    _, z_r, z_v, sigma, total = (dr.gather(Float, t, lab_i) for t in T)
     total = dr.maximum(total, 1e-30)
-    self_w = dr.select(active, _self_weight(dr, areas, z_r, z_v, sigma, total), 1.0)
-    acc_w = dr.zeros(Float, N)
-    acc = [dr.zeros(Float, N) for _ in range(3)]
-    dr.eval(x, y, self_w, acc_w, *acc, z_r, z_v, sigma, total)
+    self_w = _self_weight(dr, dr.gather(Float, areas, idx), z_r, z_v, sigma, total)
+    n = len(act)
+    acc_w = dr.zeros(Float, n)
+    acc = [dr.zeros(Float, n) for _ in range(3)]
+    dr.eval(x, y, lab_i, *P_i, self_w, acc_w, *acc, z_r, z_v, sigma, total)
     far = (W + 1, 0)  # pads the last group: never inside the image
     for start in range(0, len(offs), GROUP):
         group = offs[start:start + GROUP]
@@ -195,19 +209,17 @@ def _sum_jit(mi, dr, img, pos, lab, area, table, offs):
         for dx, dy in group:
             ox, oy = dr.opaque(Int, dx), dr.opaque(Int, dy)
             xn, yn = x + ox, y + oy
-            ok = active & (xn >= 0) & (xn < W) & (yn >= 0) & (yn < H)
+            ok = (xn >= 0) & (xn < W) & (yn >= 0) & (yn < H)
             j = dr.select(ok, UInt(yn * W + xn), idx)
             ok &= dr.gather(UInt, labels, j, ok) == lab_i
-            d = [dr.gather(Float, P[c], j, ok) - P[c] for c in range(3)]
+            d = [dr.gather(Float, P[c], j, ok) - P_i[c] for c in range(3)]
             r = dr.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
             w = dr.select(ok, _pair_weight(dr, r, dr.gather(Float, areas, j, ok), z_r, z_v, sigma, total), 0.0)
             acc_w += w
             for c in range(3):
                 acc[c] += w * dr.gather(Float, L[c], j, ok)
         dr.eval(acc_w, *acc)
-    shape = (H, W)
-    return (np.array(acc_w).reshape(shape), np.stack([np.array(a).reshape(shape) for a in acc], -1),
-            np.array(self_w).reshape(shape))
+    return np.array(acc_w), np.stack([np.array(a) for a in acc], -1), np.array(self_w)
 
 
 def scene_kernels(scene) -> dict[int, tuple[Kernel, float]]:
