@@ -113,3 +113,29 @@ def test_freed_whole_image_arrays_leave_the_process():
     28 MiB stay resident after the free)."""
     out = subprocess.run([sys.executable, "-c", FREED], capture_output=True, text=True, timeout=120, check=True)
     assert float(out.stdout.strip()) < 4.0
+
+
+CHUNKS = """
+import resource
+import numpy as np
+from generator.pipeline.writer import return_large_arrays_to_the_os
+assert return_large_arrays_to_the_os()
+faults = []
+for _ in range(40):
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    a = [np.ones((65536, 3)) for _ in range(8)]  # a truth chunk's float64 temporaries, 1.5 MB each
+    del a
+    faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+print(max(faults[10:]))
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
+def test_chunk_temporaries_are_reused_not_faulted_in_again():
+    """With the writer's trim threshold (32 MB) next to its mmap threshold, the heap keeps the
+    freed temporaries of a truth chunk (eight 1.5 MB arrays) for the next chunk: after the first
+    iterations no chunk faults in new pages (fewer than 50 page faults; with glibc's 128 kB
+    trim threshold, which a fixed mmap threshold leaves in place, each chunk trimmed the heap
+    and faulted its 12 MB in again, about 3,000 faults)."""
+    out = subprocess.run([sys.executable, "-c", CHUNKS], capture_output=True, text=True, timeout=120, check=True)
+    assert int(out.stdout.strip()) < 50

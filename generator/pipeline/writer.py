@@ -15,22 +15,35 @@ if TYPE_CHECKING:
     from generator.pipeline.bookkeeping import Bookkeeping
 
 
-# glibc's mallopt parameter M_MMAP_THRESHOLD (malloc.h) and the threshold the render sets.
+# glibc's mallopt parameters M_MMAP_THRESHOLD and M_TRIM_THRESHOLD (malloc.h) and the values
+# the render sets.
 _M_MMAP_THRESHOLD = -3
+_M_TRIM_THRESHOLD = -1
 MMAP_THRESHOLD = 2 << 20
+TRIM_THRESHOLD = 32 << 20
 
 
-def return_large_arrays_to_the_os(threshold: int = MMAP_THRESHOLD) -> bool:
+def return_large_arrays_to_the_os(threshold: int = MMAP_THRESHOLD, trim: int = TRIM_THRESHOLD) -> bool:
     """Fix glibc's mmap threshold at ``threshold`` bytes (``mallopt(M_MMAP_THRESHOLD)``): every
-    allocation that large gets its own mapping, which ``free`` returns to the system at once.
+    allocation that large gets its own mapping, which ``free`` returns to the system at once; and
+    its trim threshold at ``trim`` bytes (``M_TRIM_THRESHOLD``).
 
-    Why: glibc raises that threshold to the size of each large block freed (up to 32 MB), so after
-    the first image the job loop's whole-image arrays (truth layers, radiance, the sensor's outputs:
-    5–30 MB each) come from the heap instead, and what the writer thread frees there stays resident
-    — about 80 MB of the peak at 1360×904 (bench/bench_overhead.py). Blocks under 2 MB (the sensor
-    model's and the discontinuity band's row blocks) stay in the heap, where reuse is cheap.
+    Why the mmap threshold: glibc raises it to the size of each large block freed (up to 32 MB), so
+    after the first image the job loop's whole-image arrays (truth layers, radiance, the sensor's
+    outputs: 5–30 MB each) come from the heap instead, and what the writer thread frees there stays
+    resident — about 80 MB of the peak at 1360×904 (bench/bench_overhead.py). Blocks under 2 MB
+    (the truth's 65,536-ray chunks, the sensor model's and the discontinuity band's row blocks)
+    stay in the heap, where reuse is cheap.
+
+    Why the trim threshold: fixing the mmap threshold also stops glibc from raising the trim
+    threshold with it, which then stays at 128 kB, so every free at the top of the heap gave the
+    memory back and the next chunk's temporaries faulted it in again (zeroed pages): a 1360×904
+    camera's truth cast took 0.50 s instead of 0.32 s (a one-off profile). 32 MB holds a chunk's
+    temporaries; what is free beyond it is trimmed, and ``malloc_trim`` after each job
+    (pipeline.mitsuba_scenes.release_memory) returns the rest.
+
     Memory layout only: no value changes. Elsewhere than glibc (macOS, Windows, musl) a no-op;
-    returns whether it was set.
+    returns whether both were set.
     """
     if not sys.platform.startswith("linux"):
         return False
@@ -39,7 +52,7 @@ def return_large_arrays_to_the_os(threshold: int = MMAP_THRESHOLD) -> bool:
     except (OSError, AttributeError):
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
-    return mallopt(_M_MMAP_THRESHOLD, int(threshold)) == 1
+    return mallopt(_M_MMAP_THRESHOLD, int(threshold)) == 1 and mallopt(_M_TRIM_THRESHOLD, int(trim)) == 1
 
 
 class Writer:
