@@ -109,3 +109,22 @@ def test_mesh_truth_box_top_face(mitsuba, sphere_scene, write_scene):
     rel = np.abs(t["range"][top] - range_exact[top]) / range_exact[top]
     assert rel.max() < 1e-5
     assert np.abs(t["normal_world"][top] - [0, 0, 1]).max() < 1e-6
+
+
+def test_row_norms_and_dots_are_numpys_bits():
+    """The truth cast's row helpers (generator.geometry3d) give exactly the bits of
+    ``np.linalg.norm(x, axis=1)`` and ``np.sum(a * b, axis=1)`` — over magnitudes from 1e-6 to
+    1e6, subnormal-free and with zeros, infinities and NaN rows — so the layers they feed did not
+    change when they replaced those calls."""
+    from generator.geometry3d import row_dots, row_norms
+
+    rng = np.random.default_rng(7)
+    x = rng.standard_normal((200_000, 3)) * 10.0 ** rng.uniform(-6, 6, (200_000, 1))
+    y = rng.standard_normal((200_000, 3))
+    x[:10] = 0.0
+    x[10:20, 1] = np.inf
+    x[20:30, 2] = np.nan
+    assert np.array_equal(row_norms(x), np.linalg.norm(x, axis=1), equal_nan=True)
+    assert np.array_equal(row_dots(x, y), np.sum(x * y, axis=1), equal_nan=True)
+    xt = np.ascontiguousarray(x.T).T  # the column-major (N, 3) view Mitsuba's arrays come as
+    assert np.array_equal(row_norms(xt), np.linalg.norm(xt, axis=1), equal_nan=True)

@@ -24,6 +24,7 @@ import numpy as np
 
 from generator.cameras.camera import PinholeCamera
 from generator.cameras.distortion import pinhole_pixel_rays_flat
+from generator.geometry3d import row_dots, row_norms
 from generator.scene.geometry import shape_key
 
 
@@ -95,21 +96,25 @@ def cast_truth(mi, dr, mi_scene, camera: PinholeCamera, n_objects: int) -> dict[
         sl = slice(start, min(start + CHUNK_RAYS, N))
         rays = rays_cam[sl] if rays_cam is not None else pinhole_pixel_rays_flat(camera.K, W, sl.start, sl.stop)
         dirs = rays @ R  # camera → world: R^T·d, row-vector form
-        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        dirs /= row_norms(dirs)[:, None]  # row_norms: np.linalg.norm's bits, faster (geometry3d)
         if mi.variant().startswith("scalar"):
             valid, t, p, n, objects = _intersect_scalar(mi, mi_scene, camera.C, dirs, shape_index)
         else:
             valid, t, p, n, objects = _intersect_jit(mi, dr, mi_scene, camera.C, dirs, shape_index)
-        n = n / np.linalg.norm(n, axis=1, keepdims=True).clip(1e-300)
-        facing = np.sum(n * dirs, axis=1) > 0  # a normal facing away from the camera is flipped
-        n[facing] *= -1
+        n = n / row_norms(n).clip(1e-300)[:, None]
+        facing = row_dots(n, dirs) > 0  # a normal facing away from the camera is flipped
+        np.negative(n, out=n, where=facing[:, None])
         depth = (p - camera.C) @ camera.R[2]
-        out["depth"][sl] = np.where(valid, depth, inf)
-        out["range"][sl] = np.where(valid, t, inf)
-        out["normal_world"][sl] = np.where(valid[:, None], n, nan)
-        out["normal_camera"][sl] = np.where(valid[:, None], n @ Rt, nan)
-        out["position"][sl] = np.where(valid[:, None], p, nan)
-        mask[sl] = np.where(valid, 255, 0)
+        # each layer: the value cast to float32, then the no-surface value where no hit
+        # (the bits of np.where(valid, value, inf/nan), without its float64 temporaries)
+        miss = ~valid
+        for name, value, none in (("depth", depth, inf), ("range", t, inf), ("normal_world", n, nan),
+                                  ("normal_camera", n @ Rt, nan), ("position", p, nan)):
+            layer = out[name][sl]
+            layer[...] = value
+            layer[miss] = none
+        mask[sl] = valid
+        mask[sl] *= 255
         labels[sl] = objects
     out = {k: v.reshape(H, W, *v.shape[1:]) for k, v in out.items()}
     out["mask"] = mask.reshape(H, W)
@@ -141,18 +146,18 @@ def _visible(mi, mi_scene, position: np.ndarray, normal_world: np.ndarray, sourc
     """(N,) bool of :func:`visibility` for (N, 3) float32 points and normals."""
     p = position.astype(np.float64)
     n = normal_world.astype(np.float64)
-    valid = np.isfinite(p).all(axis=1)
+    valid = np.isfinite(p[:, 0]) & np.isfinite(p[:, 1]) & np.isfinite(p[:, 2])
     to_source = np.asarray(source, dtype=np.float64) - p
-    dist = np.linalg.norm(to_source, axis=1)
+    dist = row_norms(to_source)  # np.linalg.norm's bits, faster (geometry3d)
     with np.errstate(invalid="ignore", divide="ignore"):
         d = to_source / dist[:, None]
-        facing = np.sum(d * n, axis=1) > 0
+        facing = row_dots(d, n) > 0
     todo = valid & facing
     lit = np.zeros(len(p), dtype=bool)
     if todo.any():
         o = p[todo] + SHADOW_EPSILON * n[todo]
         dd = np.asarray(source, dtype=np.float64) - o
-        maxt = np.linalg.norm(dd, axis=1)
+        maxt = row_norms(dd)
         dd /= maxt[:, None]
         if mi.variant().startswith("scalar"):
             occluded = np.array([mi_scene.ray_test(mi.Ray3f(mi.Point3f(*oo), mi.Vector3f(*ddd), float(t) * (1 - 1e-6)))
