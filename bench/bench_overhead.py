@@ -23,8 +23,9 @@ comparison is of the same images).
 Where the extra time goes. A child process (this file with ``--breakdown-child``) runs the
 pipeline's own pieces one by one, single-threaded between renders, on the same scene: importing
 plasterbench, planning, building the Mitsuba scenes, each camera's truth casts, the renders,
-EXR writing of the images and the truth layers under each lossless compression (the one the
-dataset uses is marked), the sensor model and PNG encoding, sha256 of what was written, the
+EXR writing of the images and the truth layers under each lossless compression of OpenEXR's
+writer and with the dataset's own ZIP writer (generator.io.encode_exr, marked), the sensor model
+and PNG encoding (the dataset's encoder beside OpenCV's), sha256 of what was written, the
 manifest. The writer thread's competition with the renderer shows as the pipeline's renders
 being slower than the child's solo ones (the residual). The report is off (``--no-report``).
 
@@ -250,6 +251,7 @@ def compare(args, tmp: Path, scene_file: Path, variant: str) -> dict:
 # ---------------------------------------------------------------------------------------------
 
 EXR_COMPRESSIONS = ("NO", "RLE", "ZIPS", "ZIP", "PIZ")  # lossless for float32 and readable by OpenCV's OpenEXR 2
+DATASET_EXR = "ZIP*"  # the dataset's: ZIP written by generator.io.encode_exr (ISA-L's deflate), not by OpenEXR
 
 
 def breakdown_child(args) -> int:
@@ -297,8 +299,8 @@ def breakdown_child(args) -> int:
     png_outputs = [(rel, write, data) for outs in truth.values() for rel, write, data in outs if rel.endswith(".png")]
     exr: dict[str, dict] = {}
     import OpenEXR
-    for name in EXR_COMPRESSIONS:
-        comp = getattr(OpenEXR, f"{name}_COMPRESSION")
+    for name in (*EXR_COMPRESSIONS, DATASET_EXR):
+        comp = None if name == DATASET_EXR else getattr(OpenEXR, f"{name}_COMPRESSION")  # None: io.encode_exr
         sizes, t_img, t_truth = 0, 0.0, 0.0
         for k, rgb in enumerate(images):
             path = out / f"{name}_img{k}.exr"
@@ -320,8 +322,19 @@ def breakdown_child(args) -> int:
     timings["sensor model (exposure, sRGB, 16 bit)"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     encoded = [io.encode_png(d.image, significant_bits=d.bit_depth) for d in delivered]
+    t_png_images = time.perf_counter() - t0
     encoded += [io.encode_png(data) for _, _, data in png_outputs]
     timings["PNG encoding (images + truth masks)"] = time.perf_counter() - t0
+    png = {"dataset": {"images": t_png_images, "truth": timings["PNG encoding (images + truth masks)"] - t_png_images,
+                       "bytes": sum(len(b) for b in encoded)}}
+    import cv2  # OpenCV's encoder (libpng, zlib level 1), the dataset's before: the same pixels
+    t0 = time.perf_counter()
+    by_cv = [cv2.imencode(".png", np.ascontiguousarray(d.image[..., ::-1]), [cv2.IMWRITE_PNG_COMPRESSION, 1])[1]
+             for d in delivered]
+    t_cv_images = time.perf_counter() - t0
+    by_cv += [cv2.imencode(".png", data, [cv2.IMWRITE_PNG_COMPRESSION, 1])[1] for _, _, data in png_outputs]
+    png["OpenCV"] = {"images": t_cv_images, "truth": time.perf_counter() - t0 - t_cv_images,
+                     "bytes": sum(len(b) for b in by_cv)}
     t0 = time.perf_counter()
     for k, data in enumerate(encoded):
         io.atomic_write_bytes(out / f"png{k}.png", data)
@@ -339,10 +352,10 @@ def breakdown_child(args) -> int:
     per_file = hashing_files / len(written)
     timings["sha256 of the dataset's files (re-read)"] = per_file * n_files
 
-    result = {"variant": variant, "timings": timings, "renders": renders, "exr": exr,
+    result = {"variant": variant, "timings": timings, "renders": renders, "exr": exr, "png": png,
               "exr_files": len(images) + len(exr_outputs), "png_files": len(encoded),
               "hash_bytes_png": hashing_bytes, "n_files": n_files,
-              "dataset_compression": io.EXR_COMPRESSION_NAME if hasattr(io, "EXR_COMPRESSION_NAME") else "ZIP"}
+              "dataset_compression": DATASET_EXR}
     Path(args.child_out).write_text(json.dumps(result))
     return 0
 
@@ -369,11 +382,21 @@ def breakdown(args, tmp: Path, scene_file: Path, variant: str, cmp: dict) -> dic
         say(f"     {label:<44} {seconds:7.2f} s  {seconds / bare:6.3f}")
     ds = r["dataset_compression"]
     say(f"     EXR writing, {r['exr_files']} files (4 images + truth layers), by compression "
-        f"(the dataset uses {ds}):")
+        f"(OpenEXR's writer; {ds}: the dataset's, ZIP by generator.io.encode_exr):")
     for name, e in r["exr"].items():
         total = e["images"] + e["truth"]
         say(f"       {name:<5} images {e['images']:6.2f} s  truth {e['truth']:6.2f} s  = {total:6.2f} s "
             f"{total / bare:6.3f}   {e['bytes'] / 2**20:7.1f} MiB{'   ← dataset' if name == ds else ''}")
+    if "ZIP" in r["exr"] and ds in r["exr"]:
+        a, b = r["exr"][ds], r["exr"]["ZIP"]
+        say(f"       {ds} against OpenEXR's ZIP: {(a['images'] + a['truth']) / (b['images'] + b['truth']):.2f}× the "
+            f"time, {a['bytes'] / b['bytes']:.3f}× the bytes")
+    if "png" in r:
+        say(f"     PNG encoding, {r['png_files']} files (4 images + truth masks), by encoder:")
+        for name, e in r["png"].items():
+            total = e["images"] + e["truth"]
+            say(f"       {name:<8} images {e['images']:6.2f} s  masks {e['truth']:6.2f} s  = {total:6.2f} s "
+                f"{total / bare:6.3f}   {e['bytes'] / 2**20:7.1f} MiB{'   ← dataset' if name == 'dataset' else ''}")
     say(f"     sha256 from the bytes in memory instead (PNGs only): {r['hash_bytes_png']:.3f} s")
     if shot_times:
         solo = sum(r["renders"])

@@ -115,6 +115,77 @@ def sha256_file(path: str | Path) -> str:
 EXR_COMPRESSION_NAME = "ZIP"
 EXR_COMPRESSION = getattr(OpenEXR, f"{EXR_COMPRESSION_NAME}_COMPRESSION")
 
+# ZIP compresses blocks of 16 scan lines (ZIPS: one); the level of the deflate stream (ISA-L's
+# fast levels 0-3: the files are standard zlib streams, which every OpenEXR inflates).
+EXR_ZIP_LINES = 16
+DEFLATE_LEVEL = 1
+
+
+def _deflate(data: bytes | memoryview) -> bytes:
+    """A zlib stream of ``data`` (RFC 1950) from ISA-L's deflate at DEFLATE_LEVEL: the same
+    format zlib writes, in a fifth to a third of zlib level 1's time on this project's layers
+    (bench/bench_overhead.py), with 2-10 % more bytes than OpenEXR's own ZIP level."""
+    from isal import isal_zlib  # lazy: only the writers need it
+
+    return isal_zlib.compress(data, DEFLATE_LEVEL)
+
+
+def _exr_attribute(name: str, kind: str, value: bytes) -> bytes:
+    return name.encode() + b"\0" + kind.encode() + b"\0" + len(value).to_bytes(4, "little") + value
+
+
+def _exr_header(names: list[str], width: int, height: int) -> bytes:
+    """The header OpenEXR's Python binding writes for a scanline ZIP image of float32 channels
+    (the same attributes in the same order; OpenEXR File Layout, "Header")."""
+    chlist = b"".join(n.encode() + b"\0" + (2).to_bytes(4, "little") + bytes(4) + (1).to_bytes(4, "little") * 2
+                      for n in names) + b"\0"  # FLOAT, pLinear 0 + 3 reserved bytes, x/y sampling 1
+    box = np.array([0, 0, width - 1, height - 1], "<i4").tobytes()
+    return (b"v/1\x01" + (2).to_bytes(4, "little")  # magic, version 2, single-part scanline
+            + _exr_attribute("channels", "chlist", chlist)
+            + _exr_attribute("compression", "compression", bytes([3]))  # ZIP_COMPRESSION
+            + _exr_attribute("dataWindow", "box2i", box) + _exr_attribute("displayWindow", "box2i", box)
+            + _exr_attribute("lineOrder", "lineOrder", bytes([0]))  # INCREASING_Y
+            + _exr_attribute("pixelAspectRatio", "float", np.float32(1.0).tobytes())
+            + _exr_attribute("screenWindowCenter", "v2f", np.zeros(2, "<f4").tobytes())
+            + _exr_attribute("screenWindowWidth", "float", np.float32(1.0).tobytes())
+            + _exr_attribute("type", "string", b"scanlineimage") + b"\0")
+
+
+def encode_exr(channels: dict[str, np.ndarray]) -> bytes:
+    """The bytes of a scanline, ZIP-compressed OpenEXR file of float32 channels (lossless).
+
+    Written here rather than by OpenEXR's Python binding, which cannot set ZIP's deflate level
+    (bench/bench_overhead.py): each block of EXR_ZIP_LINES scan lines holds, line by line, each
+    channel's pixels in name order (little-endian float32), its bytes split into the even and the
+    odd ones, delta-coded (+128, mod 256), then deflated (:func:`_deflate`); a block that would
+    not shrink is stored raw — OpenEXR's ZIP compressor step by step (ImfZip.cpp), so readers
+    take the files as any ZIP EXR: tests/test_io.py reads them back with OpenEXR bit for bit
+    (tests/test_overhead.py with OpenCV where its build has OpenEXR; OpenCV 4.14's OpenEXR 2.3 and
+    imageio 2.39 through it gave the same bits, a one-off check).
+    """
+    names = sorted(channels)  # OpenEXR keeps channels in name order
+    arrays = [np.asarray(channels[n], dtype="<f4") for n in names]
+    height, width = arrays[0].shape
+    if any(a.shape != (height, width) for a in arrays):
+        raise ValueError(f"EXR channels must share one (H, W) shape, got {[a.shape for a in arrays]}")
+    header = _exr_header(names, width, height)
+    blocks = []
+    for y in range(0, height, EXR_ZIP_LINES):
+        raw = np.stack([a[y : y + EXR_ZIP_LINES] for a in arrays], axis=1).view(np.uint8).reshape(-1)
+        half = len(raw) // 2  # float32 blocks: always an even count
+        split = np.empty_like(raw)
+        split[:half], split[half:] = raw[0::2], raw[1::2]
+        coded = np.empty_like(split)
+        coded[0] = split[0]
+        np.subtract(split[1:], split[:-1], out=coded[1:])  # uint8: mod 256
+        coded[1:] += 128
+        packed = _deflate(coded)
+        data = packed if len(packed) < len(raw) else raw.tobytes()
+        blocks.append(np.array([y, len(data)], "<i4").tobytes() + data)
+    start = len(header) + 8 * len(blocks)
+    offsets = start + np.concatenate([[0], np.cumsum([len(b) for b in blocks[:-1]], dtype=np.int64)])
+    return header + offsets.astype("<u8").tobytes() + b"".join(blocks)
+
 
 def write_exr(path: str | Path, channels: dict[str, np.ndarray], compression=None) -> None:
     """Write float32 channels to an OpenEXR file (lossless), atomically.
@@ -123,14 +194,16 @@ def write_exr(path: str | Path, channels: dict[str, np.ndarray], compression=Non
     ----------
     channels : {name: (H, W) array}
         One 2-D array per channel, e.g. ``{"Z": depth}`` or ``{"R": r, "G": g, "B": b}``.
-    compression : an ``OpenEXR.*_COMPRESSION``, or None for :data:`EXR_COMPRESSION`
-        (bench/bench_overhead.py times the others).
+    compression : None (the dataset's: :func:`encode_exr`, ZIP), or an ``OpenEXR.*_COMPRESSION``
+        written by OpenEXR's own writer (bench/bench_overhead.py times them against each other).
     """
     path = Path(path)
+    if compression is None:
+        atomic_write_bytes(path, encode_exr(channels))
+        return
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {name: np.ascontiguousarray(a, dtype=np.float32) for name, a in channels.items()}
-    comp = EXR_COMPRESSION if compression is None else compression
-    header = {"compression": comp, "type": OpenEXR.scanlineimage}
+    header = {"compression": compression, "type": OpenEXR.scanlineimage}
     tmp = _tmp_path(path)
     try:
         with OpenEXR.File(header, data) as f:
@@ -163,37 +236,60 @@ def read_exr(path: str | Path) -> dict[str, np.ndarray]:
 
 
 # --------------------------------------------------------------------------------------------
-# PNG (OpenCV: the common readers/writers with 16-bit RGB support)
+# PNG (written here, read with OpenCV: the common reader with 16-bit RGB support)
 
 
-def encode_png(image: np.ndarray, compression: int | None = 1, significant_bits: int | None = None) -> bytes:
-    """(H, W) or (H, W, 3) uint8/uint16 RGB → PNG bytes (deterministic for equal input).
+def _png_rows(image: np.ndarray) -> tuple[np.ndarray, int]:
+    """((H, W·C·bytes) uint8 rows, bytes per pixel): the samples big-endian, as PNG stores them."""
+    rows = np.ascontiguousarray(image, dtype=">u2" if image.dtype == np.uint16 else np.uint8)
+    bpp = rows.itemsize * (1 if rows.ndim == 2 else rows.shape[2])
+    return rows.reshape(rows.shape[0], -1).view(np.uint8), bpp
 
-    ``compression``: the zlib level 0–9 with libpng's default filters and strategy (the dataset
-    and the exports: level 1); None: OpenCV's own default, tuned for speed (level 1 with the
-    SUB filter and the run-length strategy; other bytes, the same pixels), which the report uses.
+
+def _png_filtered(rows: np.ndarray, bpp: int, kind: int) -> np.ndarray:
+    """(H, 1 + row bytes) uint8: each row's filter type byte, then the row under filter ``kind``
+    (PNG 1.2, section 6: 0 None, 1 Sub — each byte less the one ``bpp`` bytes before, mod 256)."""
+    out = np.empty((rows.shape[0], rows.shape[1] + 1), np.uint8)
+    out[:, 0] = kind
+    if kind == 0:
+        out[:, 1:] = rows
+    else:
+        out[:, 1 : 1 + bpp] = rows[:, :bpp]
+        np.subtract(rows[:, bpp:], rows[:, :-bpp], out=out[:, 1 + bpp :])
+    return out
+
+
+def encode_png(image: np.ndarray, significant_bits: int | None = None) -> bytes:
+    """(H, W) or (H, W, 3) uint8/uint16 grey or RGB → PNG bytes (deterministic for equal input).
+
+    Encoded here (PNG 1.2; tests/test_io.py reads the files back with OpenCV and Pillow): every
+    row under the Sub filter — an 8-bit grey image (masks, labels) also under None, keeping the
+    shorter stream — then one IDAT deflated by ISA-L (:func:`_deflate`). The same pixels as
+    OpenCV's encoder (libpng, zlib level 1), in a fifth of its time on a 1360×904 16-bit image and a
+    twentieth on a mask; 16-bit images take about a quarter more bytes, masks fewer
+    (bench/bench_overhead.py prints both).
     ``significant_bits``: the bits per sample that carry the value when fewer than the container's
     (a 12- or 14-bit code left-aligned in 16 bits): an ``sBIT`` chunk saying so follows IHDR (PNG
     1.2, section 4.2.6); the pixels are unchanged. None, or the container's depth: no chunk.
     """
-    import cv2  # lazy: OpenCV takes ~16 ms to import; `plasterbench --help` loads io (export) but no PNG
-
     if image.dtype not in (np.uint8, np.uint16):
         raise TypeError(f"PNG needs uint8 or uint16, got {image.dtype}")
+    if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)) or 0 in image.shape[:2]:
+        raise ValueError(f"PNG needs a non-empty (H, W) or (H, W, 3) image, got shape {image.shape}")
     depth = 8 * image.dtype.itemsize
     if significant_bits is not None and not 1 <= significant_bits <= depth:
         raise ValueError(f"significant_bits must be within 1..{depth} for {image.dtype}, got {significant_bits}")
-    channels = 1 if image.ndim == 2 else image.shape[2]
-    if image.ndim == 3:
-        image = image[..., ::-1]  # OpenCV stores BGR
-    params = [] if compression is None else [cv2.IMWRITE_PNG_COMPRESSION, compression]
-    ok, buf = cv2.imencode(".png", np.ascontiguousarray(image), params)
-    if not ok:  # pragma: no cover - OpenCV refuses only invalid arrays
-        raise OSError("PNG encoding failed")
-    data = buf.tobytes()
-    if significant_bits is None or significant_bits == depth:
-        return data
-    return _insert_after_ihdr(data, png_chunk(b"sBIT", bytes([significant_bits] * channels)))
+    channels = 1 if image.ndim == 2 else 3
+    rows, bpp = _png_rows(image)
+    idat = _deflate(_png_filtered(rows, bpp, 1))
+    if channels == 1 and depth == 8:
+        plain = _deflate(_png_filtered(rows, bpp, 0))
+        idat = plain if len(plain) < len(idat) else idat
+    height, width = image.shape[:2]
+    ihdr = width.to_bytes(4, "big") + height.to_bytes(4, "big") + bytes([depth, 0 if channels == 1 else 2, 0, 0, 0])
+    sbit = b"" if significant_bits is None or significant_bits == depth else png_chunk(
+        b"sBIT", bytes([significant_bits] * channels))
+    return b"\x89PNG\r\n\x1a\n" + png_chunk(b"IHDR", ihdr) + sbit + png_chunk(b"IDAT", idat) + png_chunk(b"IEND", b"")
 
 
 def png_chunk(kind: bytes, payload: bytes) -> bytes:
@@ -201,23 +297,14 @@ def png_chunk(kind: bytes, payload: bytes) -> bytes:
     return len(payload).to_bytes(4, "big") + kind + payload + zlib.crc32(kind + payload).to_bytes(4, "big")
 
 
-def _insert_after_ihdr(png: bytes, chunk: bytes) -> bytes:
-    """``png`` with ``chunk`` inserted right after IHDR (the signature's 8 bytes, then IHDR's 12 + 13)."""
-    if png[:8] != b"\x89PNG\r\n\x1a\n" or png[12:16] != b"IHDR":  # pragma: no cover - OpenCV writes IHDR first
-        raise OSError("not a PNG starting with IHDR")
-    end = 8 + 12 + int.from_bytes(png[8:12], "big")
-    return png[:end] + chunk + png[end:]
-
-
-def write_png(path: str | Path, image: np.ndarray, compression: int | None = 1, durable: bool = True,
-              significant_bits: int | None = None) -> None:
+def write_png(path: str | Path, image: np.ndarray, durable: bool = True, significant_bits: int | None = None) -> None:
     """:func:`encode_png` written with :func:`atomic_write_bytes`."""
-    atomic_write_bytes(path, encode_png(image, compression, significant_bits), durable)
+    atomic_write_bytes(path, encode_png(image, significant_bits), durable)
 
 
 def read_png(path: str | Path) -> np.ndarray:
     """PNG → (H, W) or (H, W, 3) RGB array in its stored bit depth."""
-    import cv2  # lazy: as in encode_png
+    import cv2  # lazy: OpenCV takes ~16 ms to import; `plasterbench --help` loads io (export) but no PNG
 
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:

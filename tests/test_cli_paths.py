@@ -6,6 +6,7 @@ traceback) and what is on disk."""
 from __future__ import annotations
 
 import json
+import logging
 import signal
 import socket
 import sys
@@ -126,7 +127,7 @@ def test_no_report_then_report(tmp_path, mitsuba, capsys):
     assert (out / "report" / "index.html").stat().st_size > 1000
 
 
-def test_force_rerenders_and_overwrites_another_scene(tmp_path, mitsuba, capsys):
+def test_force_rerenders_and_overwrites_another_scene(tmp_path, mitsuba, capsys, caplog):
     path = _write(tmp_path / "tiny.yaml", TINY)
     out = tmp_path / "out"
     args = ["--out", str(out), "--spp", "4", "--resolution-scale", "0.5", "--quiet", "--no-report"]
@@ -135,16 +136,18 @@ def test_force_rerenders_and_overwrites_another_scene(tmp_path, mitsuba, capsys)
     mtimes = {rel: (out / rel).stat().st_mtime_ns for rel in files}
     jobs = json.loads((out / "manifest.json").read_text())["jobs"]
     assert set(jobs) == {"truth/cam0", "shot/cam0"}
-    # the same scene again: resumed, nothing rewritten; with --force: every job runs again and
-    # writes its files (a file that would get exactly its bytes again is left untouched, so the
-    # PNGs keep their times: each job's EXRs show that it ran), to the same bytes
+    # the same scene again: resumed, nothing rewritten; with --force: every job runs again (its
+    # progress line says so) to the same bytes, and a file that would get exactly its bytes again
+    # is left untouched (io.atomic_write_bytes), so every file keeps its time
     assert cli.main(["render", str(path), *args]) == 0
     assert all((out / rel).stat().st_mtime_ns == mtimes[rel] for rel in files)
-    assert cli.main(["render", str(path), *args, "--force"]) == 0
+    caplog.clear()
+    with caplog.at_level(logging.INFO):
+        assert cli.main(["render", str(path), *[a for a in args if a != "--quiet"], "--force"]) == 0
+    assert {job for job in ("truth cam0: 32×24 px in", "shot cam0: 4 spp in") if job in caplog.text} == {
+        "truth cam0: 32×24 px in", "shot cam0: 4 spp in"}
     assert json.loads((out / "manifest.json").read_text())["files"] == files
-    for job in jobs.values():
-        exrs = [rel for rel in job["files"] if rel.endswith(".exr")]
-        assert exrs and all((out / rel).stat().st_mtime_ns > mtimes[rel] for rel in exrs)
+    assert all((out / rel).stat().st_mtime_ns == mtimes[rel] for rel in files)
     # another scene into that folder: refused, then overwritten with --force
     other = _write(tmp_path / "other.yaml", {**TINY, "name": "another"})
     capsys.readouterr()

@@ -1,4 +1,4 @@
-"""The one writer per format (generator.io: PLY, PNG) and the one number formatter
+"""The one writer per format (generator.io: PLY, PNG, EXR) and the one number formatter
 (generator.numbers), each against what its callers wrote before they shared it."""
 
 from __future__ import annotations
@@ -47,14 +47,65 @@ def test_ply_refuses_a_mismatch():
         io.encode_ply({"x": np.zeros(4, np.complex64)})
 
 
-def test_png_compression_choices_hold_the_same_pixels(tmp_path):
+@pytest.mark.parametrize("dtype, shape", [(np.uint8, (20, 30)), (np.uint8, (20, 30, 3)), (np.uint16, (20, 30)),
+                                          (np.uint16, (20, 30, 3)), (np.uint8, (1, 1))])
+def test_png_pixels_read_back_with_opencv_and_pillow(tmp_path, dtype, shape):
+    """The project's PNG encoder (numpy filters + ISA-L deflate) against the readers users have:
+    OpenCV and Pillow give back every sample, and zlib inflates the IDAT (a standard stream)."""
     rng = np.random.default_rng(1)
-    image = rng.integers(0, 256, size=(20, 30, 3), dtype=np.uint8)
-    dataset_bytes, report_bytes = io.encode_png(image), io.encode_png(image, compression=None)
-    assert dataset_bytes != report_bytes  # level 1 with default filters vs OpenCV's speed-tuned default
-    for data, name in ((dataset_bytes, "a.png"), (report_bytes, "b.png")):
-        io.atomic_write_bytes(tmp_path / name, data, durable=False)
-        assert np.array_equal(io.read_png(tmp_path / name), image)
+    image = rng.integers(0, np.iinfo(dtype).max + 1, size=shape, dtype=dtype)
+    image[: shape[0] // 2] = image[0]  # some runs too, for the None filter of grey 8-bit
+    data = io.encode_png(image)
+    io.atomic_write_bytes(tmp_path / "a.png", data, durable=False)
+    back = io.read_png(tmp_path / "a.png")
+    assert back.dtype == dtype and np.array_equal(back, image)
+    with Image.open(tmp_path / "a.png") as pil:  # 16-bit RGB: Pillow has 8-bit RGB only
+        rgb16 = dtype == np.uint16 and len(shape) == 3
+        assert np.array_equal(np.array(pil), (image >> 8).astype(np.uint8) if rgb16 else image)
+    (kind, idat), = [c for c in _png_chunks(data) if c[0] == b"IDAT"]
+    rows = zlib.decompress(idat)
+    row_bytes = image.itemsize * (shape[2] if len(shape) == 3 else 1) * shape[1]
+    assert len(rows) == shape[0] * (row_bytes + 1)
+    filters = set(rows[:: row_bytes + 1])
+    assert filters == {1} or (dtype == np.uint8 and len(shape) == 2 and filters == {0})  # Sub; None: 8-bit grey
+    assert io.encode_png(image) == data  # deterministic
+
+
+def test_png_refuses_what_it_cannot_store():
+    with pytest.raises(TypeError, match="PNG needs uint8 or uint16, got float32"):
+        io.encode_png(np.zeros((2, 2), np.float32))
+    with pytest.raises(ValueError, match=r"PNG needs a non-empty \(H, W\) or \(H, W, 3\) image, got shape \(2, 2, 4\)"):
+        io.encode_png(np.zeros((2, 2, 4), np.uint8))
+
+
+def test_exr_encoder_matches_openexrs_zip_files(tmp_path):
+    """generator.io.encode_exr writes what OpenEXR's ZIP writer writes, but for the deflate
+    stream's bytes: the same header, read back by OpenEXR bit for bit (NaN, ±inf, a height that
+    is not a multiple of the 16-line block, a block of noise stored raw), and OpenEXR's own
+    file of the same channels decodes to the same values."""
+    import OpenEXR
+
+    rng = np.random.default_rng(2)
+    smooth = np.cumsum(rng.random((37, 53)), axis=1).astype(np.float32)
+    noise = rng.random((37, 53), dtype=np.float32).view(np.uint32) | np.uint32(0x3F800000)  # incompressible
+    channels = {"Z": smooth, "A": noise.view(np.float32), "m": np.full((37, 53), np.nan, np.float32)}
+    channels["Z"][0, :3] = [np.inf, -np.inf, 0.0]
+    ours, theirs = tmp_path / "ours.exr", tmp_path / "theirs.exr"
+    io.write_exr(ours, channels)
+    io.write_exr(theirs, channels, compression=OpenEXR.ZIP_COMPRESSION)
+    def header(path):  # through the last attribute's value and the header's closing null byte
+        data = path.read_bytes()
+        return data[: data.index(b"scanlineimage") + len(b"scanlineimage") + 1]
+
+    assert header(ours) == header(theirs) and header(ours).endswith(b"scanlineimage\x00")
+    for path in (ours, theirs):
+        back = io.read_exr(path)
+        assert sorted(back) == sorted(channels)
+        assert all(back[k].tobytes() == channels[k].tobytes() for k in channels)
+        with OpenEXR.File(str(path)) as f:
+            assert f.header()["compression"] == OpenEXR.ZIP_COMPRESSION
+    with pytest.raises(ValueError, match="EXR channels must share one"):
+        io.encode_exr({"a": np.zeros((2, 3), np.float32), "b": np.zeros((3, 2), np.float32)})
 
 
 def _png_chunks(data: bytes) -> list[tuple[bytes, bytes]]:

@@ -34,9 +34,9 @@ _SCALAR = {"depth": ("m", "viridis"), "range": ("m", "viridis"), "disparity": ("
 
 
 def _write_png(path: Path, image: np.ndarray) -> None:
-    """8-bit PNG with OpenCV's own (fastest) compression and no fsync: the report is derived data,
-    rebuilt from the dataset whenever its cache entry is missing."""
-    io.write_png(path, image, compression=None, durable=False)
+    """8-bit PNG without the fsync: the report is derived data, rebuilt from the dataset whenever
+    its cache entry is missing."""
+    io.write_png(path, image, durable=False)
 
 
 def thumbnail(image: np.ndarray, dst: Path, width: int) -> dict:
