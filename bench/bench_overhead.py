@@ -251,7 +251,7 @@ def compare(args, tmp: Path, scene_file: Path, variant: str) -> dict:
 # ---------------------------------------------------------------------------------------------
 
 EXR_COMPRESSIONS = ("NO", "RLE", "ZIPS", "ZIP", "PIZ")  # lossless for float32 and readable by OpenCV's OpenEXR 2
-DATASET_EXR = "ZIP*"  # the dataset's: ZIP written by generator.io.encode_exr (ISA-L's deflate), not by OpenEXR
+DATASET_EXR = "ZIP*"  # the dataset's: ZIP written by generator.io.encode_exr (zlib-ng's deflate), not OpenEXR
 
 
 def breakdown_child(args) -> int:

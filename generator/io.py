@@ -115,19 +115,22 @@ def sha256_file(path: str | Path) -> str:
 EXR_COMPRESSION_NAME = "ZIP"
 EXR_COMPRESSION = getattr(OpenEXR, f"{EXR_COMPRESSION_NAME}_COMPRESSION")
 
-# ZIP compresses blocks of 16 scan lines (ZIPS: one); the level of the deflate stream (ISA-L's
-# fast levels 0-3: the files are standard zlib streams, which every OpenEXR inflates).
+# ZIP compresses blocks of 16 scan lines (ZIPS: one). The deflate streams of the EXRs and PNGs
+# come from zlib-ng at DEFLATE_LEVEL: standard zlib streams (RFC 1950), which every reader
+# inflates, deterministic for one zlib-ng version and CPU (the golden test's fingerprint).
 EXR_ZIP_LINES = 16
-DEFLATE_LEVEL = 1
+DEFLATE_LEVEL = 2
 
 
-def _deflate(data: bytes | memoryview) -> bytes:
-    """A zlib stream of ``data`` (RFC 1950) from ISA-L's deflate at DEFLATE_LEVEL: the same
-    format zlib writes, in a fifth to a third of zlib level 1's time on this project's layers
-    (bench/bench_overhead.py), with 2-10 % more bytes than OpenEXR's own ZIP level."""
-    from isal import isal_zlib  # lazy: only the writers need it
+def _deflate(data) -> bytes:
+    """A zlib stream of ``data`` from zlib-ng at DEFLATE_LEVEL: about a third of zlib level 1's
+    time on this project's EXR blocks and half of it on the PNGs' rows, with bytes within a few
+    per cent of OpenEXR's and libpng's own (bench/bench_overhead.py prints both). Not ISA-L's
+    deflate, which was faster still but not deterministic: the same block of a benchmark image
+    came out 6,264 or 6,266 bytes long from one run to the next (inflating to the same bytes)."""
+    from zlib_ng import zlib_ng  # lazy: only the writers need it
 
-    return isal_zlib.compress(data, DEFLATE_LEVEL)
+    return zlib_ng.compress(data, DEFLATE_LEVEL)
 
 
 def _exr_attribute(name: str, kind: str, value: bytes) -> bytes:
@@ -264,10 +267,9 @@ def encode_png(image: np.ndarray, significant_bits: int | None = None) -> bytes:
 
     Encoded here (PNG 1.2; tests/test_io.py reads the files back with OpenCV and Pillow): every
     row under the Sub filter — an 8-bit grey image (masks, labels) also under None, keeping the
-    shorter stream — then one IDAT deflated by ISA-L (:func:`_deflate`). The same pixels as
-    OpenCV's encoder (libpng, zlib level 1), in a fifth of its time on a 1360×904 16-bit image and a
-    twentieth on a mask; 16-bit images take about a quarter more bytes, masks fewer
-    (bench/bench_overhead.py prints both).
+    shorter stream — then one IDAT deflated by zlib-ng (:func:`_deflate`). The same pixels as
+    OpenCV's encoder (libpng, zlib level 1) in less of its time and bytes (bench/bench_overhead.py
+    prints both).
     ``significant_bits``: the bits per sample that carry the value when fewer than the container's
     (a 12- or 14-bit code left-aligned in 16 bits): an ``sBIT`` chunk saying so follows IHDR (PNG
     1.2, section 4.2.6); the pixels are unchanged. None, or the container's depth: no chunk.

@@ -55,9 +55,9 @@ def fingerprint(variant: str) -> dict:
     """What the bytes of a render depend on beyond the code: renderer variant, CPU, libraries."""
     import cv2
     import drjit
-    import isal
     import mitsuba
     import OpenEXR
+    from zlib_ng import zlib_ng
 
     cpu = platform.machine()
     flags: list[str] = []
@@ -71,7 +71,7 @@ def fingerprint(variant: str) -> dict:
     except OSError:
         pass
     return {"variant": variant, "cpu": cpu, "isa": flags, "numpy": np.__version__, "opencv": cv2.__version__,
-            "openexr": getattr(OpenEXR, "__version__", "?"), "isal": getattr(isal, "__version__", "?"),
+            "openexr": getattr(OpenEXR, "__version__", "?"), "zlib-ng": zlib_ng.ZLIBNG_VERSION,
             "mitsuba": mitsuba.__version__,
             "drjit": drjit.__version__}
 

@@ -50,7 +50,7 @@ def test_ply_refuses_a_mismatch():
 @pytest.mark.parametrize("dtype, shape", [(np.uint8, (20, 30)), (np.uint8, (20, 30, 3)), (np.uint16, (20, 30)),
                                           (np.uint16, (20, 30, 3)), (np.uint8, (1, 1))])
 def test_png_pixels_read_back_with_opencv_and_pillow(tmp_path, dtype, shape):
-    """The project's PNG encoder (numpy filters + ISA-L deflate) against the readers users have:
+    """The project's PNG encoder (numpy filters + zlib-ng deflate) against the readers users have:
     OpenCV and Pillow give back every sample, and zlib inflates the IDAT (a standard stream)."""
     rng = np.random.default_rng(1)
     image = rng.integers(0, np.iinfo(dtype).max + 1, size=shape, dtype=dtype)
