@@ -395,3 +395,25 @@ def test_distortion_json():
     entry = dist.distortion_json(COEFFS)
     assert entry["model"] == "opencv" and entry["coefficients"] == list(COEFFS)
     assert dist.distortion_json(None) == {"model": "none", "coefficients": []}
+
+
+def test_sensor_channels_and_channel_max_keep_their_values():
+    """The faster forms in the sensor model give the values of the ones they replaced:
+    ``sensor_channels`` = max(nan_to_num(x, nan=0, posinf=1e30, neginf=0), 0) on every kind of
+    value (NaN, ±inf, negatives, −0, huge), and the per-pixel channel maximum = max(axis=-1)."""
+    from generator.scene.sensor import IDEAL_SENSOR
+    from generator.sensor.model import _channel_max, sensor_channels
+
+    rng = np.random.default_rng(5)
+    x = rng.gamma(2.0, 0.3, (40, 50, 3)).astype(np.float32)
+    x.flat[:8] = [np.nan, np.inf, -np.inf, -1.0, -0.0, 3e38, 0.0, 1e-45]
+    expected = np.maximum(np.nan_to_num(x.astype(np.float64), nan=0.0, posinf=1e30, neginf=0.0), 0.0)
+    got = sensor_channels(x, IDEAL_SENSOR)
+    assert got.dtype == np.float64 and got.tobytes() == expected.tobytes()
+    finite = rng.gamma(2.0, 0.3, (40, 50, 3)).astype(np.float32)  # no special values: the other branch
+    assert sensor_channels(finite, IDEAL_SENSOR).tobytes() == np.maximum(finite.astype(np.float64), 0.0).tobytes()
+    assert _channel_max(got).tobytes() == got.max(axis=-1).tobytes()
+    with_nan = got.copy()
+    with_nan[3, 4, 1] = np.nan
+    assert np.array_equal(_channel_max(with_nan), with_nan.max(axis=-1), equal_nan=True)
+    assert np.isnan(_channel_max(with_nan)[3, 4])
