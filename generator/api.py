@@ -22,31 +22,45 @@ Importing this module loads no renderer: Mitsuba is imported by :func:`render` a
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Union
+from typing import TYPE_CHECKING, Any, Union
 
 from generator import pipeline
 from generator.dataset.reader import Dataset, load
 from generator.errors import UserError, did_you_mean
-from generator.evaluate import batch
-from generator.evaluate.core import evaluate as score
-from generator.evaluate.results import Evaluation, default_output, write_evaluation
-from generator.evaluate.settings import Reconstruction, Settings
-from generator.export import ExportOptions, expand_formats, export_dataset
-from generator.export import export as export_one
 from generator.pipeline import Interrupted, Overrides, Plan, make_plan, render_dataset
 from generator.pipeline import variants as grids
 from generator.pipeline.mitsuba_scenes import MitsubaScenes, rendered_camera
 from generator.render import backend
 from generator.render.scene import load_sensor
-from generator.report.page import write_report as write_page
-from generator.report.scores import PLOT_FORMATS, plot_metric, write_scores_page
-from generator.report.variants import write_grid_index
 from generator.scene.config import Scene, scene_to_data
 from generator.scene.overrides import Setting, plain_data, scene_with_settings, settings_of
+
+if TYPE_CHECKING:
+    from generator.evaluate import batch
+    from generator.evaluate.results import Evaluation
+    from generator.evaluate.settings import Reconstruction, Settings
+    from generator.export import ExportOptions
+
+# The evaluator (scipy, trimesh), the exporters and the report load when first used, not with
+# this module: `plasterbench render --no-report` needs none of them, and importing them took
+# 0.7 s and tens of MB of a render's memory (bench/bench_overhead.py; tests/test_render_memory.py
+# checks what a render imports). Their public types stay attributes of this module (__getattr__).
+_LAZY_NAMES = {"Reconstruction": "generator.evaluate.settings", "Settings": "generator.evaluate.settings",
+               "Evaluation": "generator.evaluate.results", "ExportOptions": "generator.export"}
+
+
+def __getattr__(name: str):
+    module = _LAZY_NAMES.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
 
 # What a scene argument may be: a YAML file, plain data, a loaded Scene (None: the default scene).
 SceneSource = Union[str, os.PathLike, Mapping, Scene, None]
@@ -211,6 +225,8 @@ def render(scene: SceneSource = None, out: str | os.PathLike | None = None, *, v
     scene_arg, scene_file = _pipeline_scene(scene, base_dir, sets=sets)
     formats = [export] if isinstance(export, str) else list(export)
     if formats:
+        from generator.export import expand_formats  # lazy: see _LAZY_NAMES
+
         expand_formats(formats)  # an unknown format is refused before the render, not after it
     root = render_dataset(scene_arg, out, variant=variant, overrides=overrides(spp, seed, resolution_scale, preview),
                           force=force, suffix=PREVIEW_SUFFIX if preview else "", executor=executor,
@@ -297,6 +313,8 @@ def render_variants(scene: SceneSource = None, variants: VariantsSource = None, 
     base, label, spec, settings = _grid(scene, variants, base_dir, sets)
     formats = [export] if isinstance(export, str) else list(export)
     if formats:
+        from generator.export import expand_formats  # lazy: see _LAZY_NAMES
+
         expand_formats(formats)
     try:
         result = grids.render_grid(base, spec, out, variant=variant,
@@ -310,6 +328,8 @@ def render_variants(scene: SceneSource = None, variants: VariantsSource = None, 
             export_formats(folder, formats)
         if report:
             write_report(folder)
+    if report:
+        from generator.report.variants import write_grid_index  # lazy: see _LAZY_NAMES
     page = write_grid_index(result.root) if report else None
     return Grid(result.root, result.root / grids.VARIANTS_FILE, page,
                 {v.spec.name: load(folder) for v, folder in result.datasets},
@@ -389,6 +409,10 @@ def evaluate(dataset: DatasetSource, camera: str | None = None, *, depth: str | 
     figures (default: the documented defaults). With ``write`` the evaluation is written to ``out`` (default
     ``DIR/evaluations/<name or input stem>/``) and ``report["files"]`` lists its files' paths.
     """
+    from generator.evaluate.core import evaluate as score  # lazy: see _LAZY_NAMES
+    from generator.evaluate.results import default_output, write_evaluation
+    from generator.evaluate.settings import Reconstruction, Settings
+
     given = {k: v for k, v in zip(_RECONSTRUCTIONS, (depth, disparity, normals, cloud, mesh)) if v is not None}
     if reconstruction is None:
         if len(given) != 1:
@@ -455,6 +479,11 @@ def evaluate_batch(source: DatasetSource, *, results: str | os.PathLike | None =
     and each result's evaluation.json under results/; with ``report`` the dataset's report page
     shows the scores. Bad entries raise UserError (one line each) before anything is scored.
     """
+    from generator.evaluate import batch  # lazy: see _LAZY_NAMES
+    from generator.evaluate.settings import Settings
+    from generator.report.scores import PLOT_FORMATS, plot_metric, write_scores_page
+    from generator.report.variants import write_grid_index
+
     root = _dataset(source).root if isinstance(source, Dataset) else Path(source)
     if plot_format not in PLOT_FORMATS:
         raise UserError(f"expected one of {', '.join(PLOT_FORMATS)}, got {plot_format!r}", path="--plot-format")
@@ -498,6 +527,8 @@ def evaluate_batch(source: DatasetSource, *, results: str | os.PathLike | None =
 
 
 def _export_options(options: ExportOptions | None, option_fields: dict) -> ExportOptions:
+    from generator.export import ExportOptions  # lazy: see _LAZY_NAMES
+
     known = {f.name for f in fields(ExportOptions)}
     for key in option_fields:
         if key not in known:
@@ -511,6 +542,8 @@ def export(dataset: DatasetSource, fmt: str, *, out: str | os.PathLike | None = 
     into ``out`` (default ``DIR/exports/<fmt>/``, replacing an earlier export); return the folder.
     ``option_fields``: fields of :class:`~generator.export.ExportOptions` (shot_filter,
     blocks, points, spacing, jpeg_quality, depth_num)."""
+    from generator.export import export as export_one  # lazy: see _LAZY_NAMES
+
     return export_one(_dataset(dataset), fmt, _export_options(options, option_fields), out=out)
 
 
@@ -518,6 +551,8 @@ def export_formats(dataset: DatasetSource, formats: Sequence[str], *, options: E
                    **option_fields: Any) -> Exports:
     """Write several formats (names, comma lists or ``all``) as ``plasterbench export`` does; a
     format that only ``all`` named and the dataset has nothing for is skipped, with the reason."""
+    from generator.export import export_dataset  # lazy: see _LAZY_NAMES
+
     skipped: dict[str, str] = {}
     root = _dataset(dataset).root
     written = export_dataset(root, list(formats), _export_options(options, option_fields), skipped=skipped)
@@ -527,6 +562,8 @@ def export_formats(dataset: DatasetSource, formats: Sequence[str], *, options: E
 def write_report(dataset: DatasetSource, *, force: bool = False) -> Path:
     """Write ``DIR/report/index.html`` (images whose sources are unchanged are kept; ``force``
     rebuilds them); return the page's path."""
+    from generator.report.page import write_report as write_page  # lazy: see _LAZY_NAMES
+
     return write_page(_dataset(dataset).root, force=force)
 
 
