@@ -71,17 +71,21 @@ def test_discontinuity_mask_memory_is_a_few_blocks():
 
 RENDER_IMPORTS = """
 import json, sys
-from generator.pipeline.overrides import Overrides
-from generator.pipeline.run import render_dataset
-render_dataset(sys.argv[1], sys.argv[2], overrides=Overrides(resolution_scale=0.1, spp=4))
-print(json.dumps(sorted({m.split(".")[0] for m in sys.modules} & {"colour", "trimesh", "scipy", "matplotlib"})))
+from generator.cli.app import main
+assert main(["render", sys.argv[1], "--out", sys.argv[2], "--resolution-scale", "0.1", "--spp", "4", "--quiet",
+             "--no-report"]) == 0
+print(json.dumps(sorted({m.split(".")[0] for m in sys.modules} & {"colour", "trimesh", "scipy", "matplotlib", "cv2"})))
 """
 
 
-def test_a_render_of_spheres_and_planes_imports_no_colour_trimesh_or_scipy(tmp_path, mitsuba):
-    """sphere_on_plane renders (truth, images, PNGs) without importing colour-science (the sRGB
-    encoding is numpy's), trimesh or scipy (geometry.py and masks.py import them when a mesh or a
-    uniformity mask needs them): about 110 MB less resident memory than before."""
+def test_a_render_of_spheres_and_planes_imports_no_colour_trimesh_scipy_or_opencv(tmp_path, mitsuba):
+    """``plasterbench render --no-report`` of sphere_on_plane (truth, images, PNGs) imports
+    neither colour-science (the sRGB encoding is numpy's), trimesh or scipy (geometry.py and
+    masks.py import them when a mesh or a uniformity mask needs them, the API its evaluator when
+    it evaluates), matplotlib (the report's plots) nor OpenCV (the PNG encoder and the
+    discontinuity band's dilation are numpy's; rectified images warp with it): about 110 MB less
+    resident memory than with colour-science, trimesh and scipy, and 73 MB less again without
+    the evaluator and OpenCV (one-off, a 1360×904 render: 250 against 323 MB)."""
     out = subprocess.run([sys.executable, "-c", RENDER_IMPORTS, str(SCENES / "sphere_on_plane.yaml"),
                           str(tmp_path / "out")], capture_output=True, text=True, timeout=600, check=True)
     assert json.loads(out.stdout.strip().splitlines()[-1]) == []

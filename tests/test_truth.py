@@ -128,3 +128,18 @@ def test_row_norms_and_dots_are_numpys_bits():
     assert np.array_equal(row_dots(x, y), np.sum(x * y, axis=1), equal_nan=True)
     xt = np.ascontiguousarray(x.T).T  # the column-major (N, 3) view Mitsuba's arrays come as
     assert np.array_equal(row_norms(xt), np.linalg.norm(xt, axis=1), equal_nan=True)
+
+
+@pytest.mark.parametrize("shape, radius", [((37, 53), 2), ((5, 4), 3), ((1, 9), 2), ((8, 8), 0), ((3, 3), 9)])
+def test_dilate_square_is_opencvs_dilation(shape, radius):
+    """generator.truth.masks.dilate_square (the discontinuity band's dilation, numpy) gives the
+    pixels of OpenCV's dilation by a square of ones, at the borders too."""
+    import cv2
+
+    from generator.truth.masks import dilate_square
+
+    rng = np.random.default_rng(sum(shape) + radius)
+    mask = rng.random(shape) < 0.08
+    mask[0, 0] = mask[-1, -1] = True
+    expected = cv2.dilate(mask.astype(np.uint8), np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)) > 0
+    assert np.array_equal(dilate_square(mask, radius), expected)

@@ -7,15 +7,15 @@ OpenCV pixels: (0, 0) is the centre of the top-left pixel (docs/conventions.md);
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
-#: Interpolation names → OpenCV flags.
-INTERPOLATIONS: dict[str, int] = {
-    "nearest": cv2.INTER_NEAREST,
-    "linear": cv2.INTER_LINEAR,
-    "cubic": cv2.INTER_CUBIC,
-    "lanczos4": cv2.INTER_LANCZOS4,
+#: Interpolation names → the names of OpenCV's flags (OpenCV is imported by :func:`warp_image`
+#: only: a render without rectified images does not load it, about 17 MB).
+INTERPOLATIONS: dict[str, str] = {
+    "nearest": "INTER_NEAREST",
+    "linear": "INTER_LINEAR",
+    "cubic": "INTER_CUBIC",
+    "lanczos4": "INTER_LANCZOS4",
 }
 _CV_DTYPES = (np.uint8, np.uint16, np.int16, np.float32, np.float64)
 
@@ -51,6 +51,8 @@ def warp_image(image: np.ndarray, H: np.ndarray, size: tuple[int, int], interpol
     -------
     (height, width[, C]) array, the input's dtype.
     """
+    import cv2  # lazy: see INTERPOLATIONS
+
     if interpolation not in INTERPOLATIONS:
         raise ValueError(f"interpolation must be one of {list(INTERPOLATIONS)}, got {interpolation!r}")
     img = np.asarray(image)
@@ -59,7 +61,7 @@ def warp_image(image: np.ndarray, H: np.ndarray, size: tuple[int, int], interpol
     dtype = img.dtype
     work = img if dtype.type in _CV_DTYPES else img.astype(np.float64)
     w, h = int(size[0]), int(size[1])
-    flags = INTERPOLATIONS[interpolation]
+    flags = getattr(cv2, INTERPOLATIONS[interpolation])
     H = np.asarray(H, dtype=np.float64)
 
     def warp(channels: np.ndarray) -> np.ndarray:

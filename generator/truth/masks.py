@@ -4,7 +4,6 @@ One definition each, used by the dataset writer and by the evaluator."""
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 # The discontinuity band the dataset ships (truth/<camera>/discontinuity.png) uses these.
@@ -107,7 +106,23 @@ def discontinuity_mask(depth: np.ndarray, threshold: float = DISCONTINUITY_THRES
         jump = _jumps(inv, ok, threshold)[r0 - first : r1 - first]
         mark[r0:r1] |= jump
         mark[r0 + 1 : r1 + 1] |= jump
-    if width > 0:
-        kernel = np.ones((2 * width + 1, 2 * width + 1), np.uint8)
-        mark = cv2.dilate(mark.astype(np.uint8), kernel) > 0
-    return mark
+    return dilate_square(mark, width) if width > 0 else mark
+
+
+def dilate_square(mask: np.ndarray, radius: int) -> np.ndarray:
+    """(H, W) bool: ``mask`` dilated by a (2·radius + 1)² square, nothing beyond the image — the
+    pixels of ``cv2.dilate(mask.astype(np.uint8), np.ones((2r + 1, 2r + 1))) > 0`` (its default
+    border adds nothing; tests/test_truth.py compares them), as an OR of shifted rows, then of
+    shifted columns, in numpy: a render need not load OpenCV for it."""
+    out = np.asarray(mask, dtype=bool)
+    for axis in (1, 0):
+        grown = out.copy()
+        n = out.shape[axis]
+        for shift in range(1, min(radius, n - 1) + 1):
+            ahead = [slice(None)] * 2
+            behind = [slice(None)] * 2
+            ahead[axis], behind[axis] = slice(shift, None), slice(None, n - shift)
+            grown[tuple(behind)] |= out[tuple(ahead)]
+            grown[tuple(ahead)] |= out[tuple(behind)]
+        out = grown
+    return out
