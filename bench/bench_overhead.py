@@ -257,6 +257,7 @@ DATASET_EXR = "ZIP*"  # the dataset's: ZIP written by generator.io.encode_exr (z
 def breakdown_child(args) -> int:
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
+    import generator.api  # noqa: F401  what `plasterbench render` imports to render (its command runs api.render)
     import generator.cli.app  # noqa: F401  what `plasterbench` imports before it parses
     from generator.pipeline.planner import make_plan
     timings["import plasterbench (less Mitsuba)"] = time.perf_counter() - t0
