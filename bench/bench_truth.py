@@ -17,6 +17,9 @@ chunk size of the cast; medians of repeats):
    kernel (``dr.eval``) and then read; the outputs are checked equal bit for bit.
 4. The whole truth of a 1360×904 camera (``camera_truth``: the cast, shadows, masks), median of
    5, with BLAS's own threads against one (what the render uses).
+5. The cast and one shadow mask of that camera with their arithmetic fused into the Dr.Jit
+   kernels (``cast_truth``'s default on LLVM) against numpy around the intersection
+   (``fused=False``), medians of 5, the outputs checked equal bit for bit.
 """
 
 from __future__ import annotations
@@ -121,6 +124,22 @@ def intersect_figures() -> None:
         one = timed(lambda: camera_truth(plan, scenes, "cam0", layers), 5)
     print(f"4. the whole truth of a {cam.width}×{cam.height} camera (cast, shadows, masks): BLAS's own threads "
           f"{free:5.2f} s, one BLAS thread (the pipeline) {one:5.2f} s: {free / one:4.1f}x")
+
+    from generator.truth.cast import cast_truth, visibility
+
+    light = next(iter(plan.point_lights.values()))
+
+    def truth(fused: bool) -> list[np.ndarray]:
+        maps = cast_truth(mi, dr, mi_scene, cam, len(plan.scene.objects), fused=fused)
+        return [*maps.values(), visibility(mi, dr, mi_scene, maps["position"], maps["normal_world"], light,
+                                           fused=fused)]
+
+    with one_blas_thread():
+        numpy_side, fused = timed(lambda: truth(False), 5), timed(lambda: truth(True), 5)
+        same = all(a.tobytes() == b.tobytes() for a, b in zip(truth(False), truth(True)))
+    print(f"5. cast + one shadow mask of a {cam.width}×{cam.height} camera: numpy around the intersection "
+          f"{numpy_side:5.3f} s, fused into the Dr.Jit kernels {fused:5.3f} s: {numpy_side / fused:4.1f}x "
+          f"(same bits: {same})")
 
 
 def main() -> int:

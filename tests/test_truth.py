@@ -143,3 +143,39 @@ def test_dilate_square_is_opencvs_dilation(shape, radius):
     mask[0, 0] = mask[-1, -1] = True
     expected = cv2.dilate(mask.astype(np.uint8), np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)) > 0
     assert np.array_equal(dilate_square(mask, radius), expected)
+
+
+@pytest.mark.parametrize("scene_name", ["sphere_on_plane.yaml", "benchmark.yaml"])
+def test_fused_cast_keeps_the_numpy_casts_bits(mitsuba, scene_name):
+    """The truth cast as one Dr.Jit kernel (cast_truth's default on LLVM/CUDA) and in numpy
+    around the intersection (fused=False, scalar_rgb's arithmetic) give the same bits: every
+    layer and every shadow mask, for spheres, planes and meshes, a pinhole camera and one with
+    lens distortion (its rays come from numpy)."""
+    from dataclasses import replace
+
+    from generator.pipeline.mitsuba_scenes import MitsubaScenes
+    from generator.pipeline.overrides import Overrides
+    from generator.pipeline.planner import make_plan
+    from generator.truth.cast import visibility
+
+    mi, dr, variant = mitsuba
+    if variant.startswith("scalar"):
+        pytest.skip("scalar_rgb has the numpy cast only")
+    plan = make_plan(SCENES / scene_name, Overrides(resolution_scale=0.15))
+    scenes = MitsubaScenes(plan, mi, dr)
+    cid = next(iter(plan.cameras))
+    mi_scene = scenes.get(None, plan.objects_in_view(cid), scenes.rooms.get(cid))
+    cam = plan.cameras[cid]
+    sources = [np.asarray(p) for p in plan.point_lights.values()] + [p.C for p in plan.projectors.values()]
+    assert sources
+    for camera in (cam, replace(cam, distortion=(-0.2, 0.05, 0.001, -0.0005, 0.0))):
+        numpy_cast = cast_truth(mi, dr, mi_scene, camera, len(plan.scene.objects), fused=False)
+        fused_cast = cast_truth(mi, dr, mi_scene, camera, len(plan.scene.objects))
+        assert fused_cast.keys() == numpy_cast.keys()
+        for name, layer in numpy_cast.items():
+            assert fused_cast[name].dtype == layer.dtype and fused_cast[name].tobytes() == layer.tobytes(), name
+        assert (numpy_cast["mask"] > 0).mean() > 0.3
+        for source in sources:
+            args = (mi, dr, mi_scene, numpy_cast["position"], numpy_cast["normal_world"], source)
+            lit = visibility(*args, fused=False)
+            assert np.array_equal(visibility(*args), lit) and 0 < lit.mean() < 1
