@@ -48,11 +48,18 @@ def _label_table(mi, dr, mi_scene, shape_index: dict[str, int]) -> np.ndarray:
     return table
 
 
-def _fma_rows(dr, a, M: np.ndarray) -> list:
+def _opaque(mi, dr, values) -> list:
+    """Float64 values the kernel reads rather than bakes in (``dr.opaque``): one kernel serves
+    every camera, chunk and light, compiled once, instead of one per set of constants."""
+    return [dr.opaque(mi.Float64, float(v)) for v in np.asarray(values, dtype=np.float64).ravel()]
+
+
+def _fma_rows(mi, dr, a, M: np.ndarray) -> list:
     """``a @ M`` for three float64 columns ``a`` and a (3, 3) matrix: column j is
     fma(a₂, M₂ⱼ, fma(a₁, M₁ⱼ, a₀·M₀ⱼ)), the bits numpy's matmul gives for (N, 3) @ (3, 3) here
     (OpenBLAS: tests/test_truth.py compares the layers with the numpy cast)."""
-    return [dr.fma(a[2], float(M[2, j]), dr.fma(a[1], float(M[1, j]), a[0] * float(M[0, j]))) for j in range(3)]
+    m = _opaque(mi, dr, M)  # row-major: M[k, j] = m[3k + j]
+    return [dr.fma(a[2], m[6 + j], dr.fma(a[1], m[3 + j], a[0] * m[j])) for j in range(3)]
 
 
 def _norm(dr, v):
@@ -73,16 +80,17 @@ def _cast_chunk_jit(mi, dr, mi_scene, camera: PinholeCamera, rays_cam: np.ndarra
     W = camera.width
     with dr.scoped_set_flag(dr.JitFlag.FastMath, False):
         if rays_cam is None:  # pinhole_pixel_rays_flat: (u, v, 1) @ K⁻¹ᵀ
-            index = dr.arange(mi.UInt32, sl.start, sl.stop)
-            row = index // W
-            uv1 = [F64(index - row * W), F64(row), F64(1.0)]
-            rays = _fma_rows(dr, uv1, np.ascontiguousarray(np.linalg.inv(camera.K).T))
+            index = dr.arange(mi.UInt32, sl.stop - sl.start) + dr.opaque(mi.UInt32, sl.start)
+            width = dr.opaque(mi.UInt32, W)
+            row = index // width
+            uv1 = [F64(index - row * width), F64(row), dr.opaque(F64, 1.0)]
+            rays = _fma_rows(mi, dr, uv1, np.ascontiguousarray(np.linalg.inv(camera.K).T))
         else:
             rays = [F64(np.ascontiguousarray(rays_cam[:, k])) for k in range(3)]
-        d = _fma_rows(dr, rays, np.ascontiguousarray(camera.R))  # camera → world: R^T·d
+        d = _fma_rows(mi, dr, rays, np.ascontiguousarray(camera.R))  # camera → world: R^T·d
         length = _norm(dr, d)
         d = [c / length for c in d]
-        origin = mi.Point3f(*[float(c) for c in camera.C])
+        origin = mi.Point3f(*[dr.opaque(mi.Float, float(c)) for c in camera.C])
         ray = mi.Ray3f(o=origin, d=mi.Vector3f(*[mi.Float(c) for c in d]))
     # Mitsuba's own intersection and normals as it computes them everywhere (FastMath as set)
     si = mi_scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=True)
@@ -95,10 +103,9 @@ def _cast_chunk_jit(mi, dr, mi_scene, camera: PinholeCamera, rays_cam: np.ndarra
         n = [c / length for c in n]
         facing = (n[0] * d[0] + n[1] * d[1]) + n[2] * d[2] > 0  # a normal facing away is flipped
         n = [dr.select(facing, -c, c) for c in n]
-        C, R = camera.C, camera.R
-        depth = ((p[0] - float(C[0])) * float(R[2, 0]) + (p[1] - float(C[1])) * float(R[2, 1])) \
-            + (p[2] - float(C[2])) * float(R[2, 2])
-        n_cam = _fma_rows(dr, n, np.ascontiguousarray(R.T))
+        C, z = _opaque(mi, dr, camera.C), _opaque(mi, dr, camera.R[2])
+        depth = ((p[0] - C[0]) * z[0] + (p[1] - C[1]) * z[1]) + (p[2] - C[2]) * z[2]
+        n_cam = _fma_rows(mi, dr, n, np.ascontiguousarray(camera.R.T))
         inf, nan = float("inf"), float("nan")
         f32 = mi.Float
         layers = {"depth": [dr.select(valid, f32(depth), inf)], "range": [dr.select(valid, si.t, inf)],
@@ -258,7 +265,7 @@ def _visible_jit(mi, mi_scene, position: np.ndarray, normal_world: np.ndarray, s
     import drjit as dr  # the variant's: mi is set
 
     F64 = mi.Float64
-    src = [float(c) for c in np.asarray(source, dtype=np.float64)]
+    src = _opaque(mi, dr, source)
     with dr.scoped_set_flag(dr.JitFlag.FastMath, False):
         p = [F64(np.ascontiguousarray(position[:, k])) for k in range(3)]
         n = [F64(np.ascontiguousarray(normal_world[:, k])) for k in range(3)]
