@@ -116,21 +116,25 @@ EXR_COMPRESSION_NAME = "ZIP"
 EXR_COMPRESSION = getattr(OpenEXR, f"{EXR_COMPRESSION_NAME}_COMPRESSION")
 
 # ZIP compresses blocks of 16 scan lines (ZIPS: one). The deflate streams of the EXRs and PNGs
-# come from zlib-ng at DEFLATE_LEVEL: standard zlib streams (RFC 1950), which every reader
-# inflates, deterministic for one zlib-ng version and CPU (the golden test's fingerprint).
+# come from zlib-ng: standard zlib streams (RFC 1950), which every reader inflates, the same
+# bytes for the same input with one zlib-ng version on one CPU (the golden test's fingerprint).
+# Its levels, chosen by measurement on one 1360×904 camera's files (a one-off comparison;
+# bench/bench_overhead.py prints both writers beside OpenEXR's and OpenCV's): level 1 for the
+# EXRs' float blocks (level 2 took 1.7× the time for 11 % fewer bytes), level 2 for the PNGs'
+# rows (level 1 wrote half as many bytes again).
 EXR_ZIP_LINES = 16
-DEFLATE_LEVEL = 2
+EXR_DEFLATE_LEVEL = 1
+PNG_DEFLATE_LEVEL = 2
 
 
-def _deflate(data) -> bytes:
-    """A zlib stream of ``data`` from zlib-ng at DEFLATE_LEVEL: about a third of zlib level 1's
-    time on this project's EXR blocks and half of it on the PNGs' rows, with bytes within a few
-    per cent of OpenEXR's and libpng's own (bench/bench_overhead.py prints both). Not ISA-L's
-    deflate, which was faster still but not deterministic: the same block of a benchmark image
-    came out 6,264 or 6,266 bytes long from one run to the next (inflating to the same bytes)."""
+def _deflate(data, level: int) -> bytes:
+    """A zlib stream of ``data`` from zlib-ng at ``level``: a third to a half of zlib level 1's
+    time on this project's EXR blocks and PNG rows. Not ISA-L's deflate, which was faster still
+    but not deterministic: the same block of a benchmark image came out 6,264 or 6,266 bytes long
+    from one run to the next (inflating to the same bytes)."""
     from zlib_ng import zlib_ng  # lazy: only the writers need it
 
-    return zlib_ng.compress(data, DEFLATE_LEVEL)
+    return zlib_ng.compress(data, level)
 
 
 def _exr_attribute(name: str, kind: str, value: bytes) -> bytes:
@@ -182,7 +186,7 @@ def encode_exr(channels: dict[str, np.ndarray]) -> bytes:
         coded[0] = split[0]
         np.subtract(split[1:], split[:-1], out=coded[1:])  # uint8: mod 256
         coded[1:] += 128
-        packed = _deflate(coded)
+        packed = _deflate(coded, EXR_DEFLATE_LEVEL)
         data = packed if len(packed) < len(raw) else raw.tobytes()
         blocks.append(np.array([y, len(data)], "<i4").tobytes() + data)
     start = len(header) + 8 * len(blocks)
@@ -283,9 +287,9 @@ def encode_png(image: np.ndarray, significant_bits: int | None = None) -> bytes:
         raise ValueError(f"significant_bits must be within 1..{depth} for {image.dtype}, got {significant_bits}")
     channels = 1 if image.ndim == 2 else 3
     rows, bpp = _png_rows(image)
-    idat = _deflate(_png_filtered(rows, bpp, 1))
+    idat = _deflate(_png_filtered(rows, bpp, 1), PNG_DEFLATE_LEVEL)
     if channels == 1 and depth == 8:
-        plain = _deflate(_png_filtered(rows, bpp, 0))
+        plain = _deflate(_png_filtered(rows, bpp, 0), PNG_DEFLATE_LEVEL)
         idat = plain if len(plain) < len(idat) else idat
     height, width = image.shape[:2]
     ihdr = width.to_bytes(4, "big") + height.to_bytes(4, "big") + bytes([depth, 0 if channels == 1 else 2, 0, 0, 0])
