@@ -1,9 +1,11 @@
 """Render benchmark: what the pipeline costs on top of Mitsuba, what ground truth costs, which sampler.
 
-Run by hand, never in CI (a full run takes 2–5 minutes; ``--quick`` under one):
+Run by hand, never in CI. A run renders the whole scene twice a repeat (scenes/benchmark.yaml:
+382 jobs, about 40 minutes at 1360×904 and 64 spp on 2 cores); ``--blocks`` times a subset:
 
-    .venv/bin/python bench/bench_render.py            # 1360×904, 64 spp, scenes/benchmark.yaml
-    .venv/bin/python bench/bench_render.py --quick    # smoke test: resolution scale 0.25, 16 spp
+    .venv/bin/python bench/bench_render.py --blocks reference --no-sampler   # one station, packed graycode
+    .venv/bin/python bench/bench_render.py            # 1360×904, 64 spp, all of scenes/benchmark.yaml
+    .venv/bin/python bench/bench_render.py --quick    # resolution scale 0.25, 16 spp
 
 Machines are noisy, so every headline is a RATIO of two timings taken side by side in this run.
 
@@ -462,6 +464,9 @@ def parse_args(argv=None):
     p.add_argument("--quick", action="store_true", help="smoke test: --resolution-scale 0.25 --spp 16")
     p.add_argument("--pipeline-log", action="store_true",
                    help="run plasterbench without --quiet and add its own per-job times to the breakdown")
+    p.add_argument("--blocks", help="comma-separated acquisition block ids: time a copy of the scene with only "
+                   "those (e.g. reference: scenes/benchmark.yaml's station with its packed graycode sequence)")
+    p.add_argument("--no-sampler", action="store_true", help="skip item 3, the sampler study")
     p.add_argument("--bare-child", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--bare-child-dir", help=argparse.SUPPRESS)
     p.add_argument("--bare-child-out", help=argparse.SUPPRESS)
@@ -471,7 +476,29 @@ def parse_args(argv=None):
     args.scene = args.scene.resolve()
     if args.repeats < 1:
         p.error("--repeats must be at least 1")
+    if args.blocks and not args.bare_child:
+        args.scene = scene_subset(p, args.scene, [b.strip() for b in args.blocks.split(",") if b.strip()])
     return args
+
+
+def scene_subset(p: argparse.ArgumentParser, scene: Path, blocks: list[str]) -> Path:
+    """A copy of ``scene`` with only the acquisition blocks ``blocks``, written next to it (so its
+    relative files still resolve) as ``.bench-<name>-<pid>.yaml``, removed when the bench exits."""
+    import atexit
+
+    import yaml
+
+    data = yaml.safe_load(scene.read_text())
+    known = [b.get("id") for b in data.get("acquisition", [])]
+    missing = [b for b in blocks if b not in known]
+    if missing:
+        p.error(f"--blocks: {scene.name} has no block {', '.join(missing)}; its blocks: {', '.join(map(str, known))}")
+    data["acquisition"] = [b for b in data["acquisition"] if b.get("id") in blocks]
+    data.pop("variants", None)
+    out = scene.with_name(f".bench-{scene.stem}-{os.getpid()}.yaml")
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
+    atexit.register(lambda: out.unlink(missing_ok=True))
+    return out
 
 
 def main(argv=None) -> int:
@@ -482,8 +509,10 @@ def main(argv=None) -> int:
         f"resolution scale {args.resolution_scale}, {args.spp} spp, {args.repeats} repeat(s), "
         f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.2f}")
     t0 = time.perf_counter()
+    if args.blocks:
+        say(f"  blocks {args.blocks} only (a copy of the scene: {args.scene.name})")
     head = overhead_and_truth(args)
-    samp = sampler_study(args)
+    samp = None if args.no_sampler else sampler_study(args)
     say()
     say(f"== summary ({time.perf_counter() - t0:.0f} s) ==")
     say(f"overhead  plasterbench render / bare mi.render  {head['ratio_render']:.3f}  "
@@ -491,6 +520,8 @@ def main(argv=None) -> int:
         f"{pass_miss(head['ratio_render'] <= OVERHEAD_GOAL)}); / bare subprocess {head['ratio_wall']:.3f}")
     say(f"truth     cast_truth (warm) / one render        {100 * head['truth_share']:.2f} %  "
         f"(goal < {100 * TRUTH_SHARE_GOAL:.0f} %: {pass_miss(head['truth_share'] < TRUTH_SHARE_GOAL)})")
+    if samp is None:
+        return 0
     say(f"sampler   ldsampler {HEADLINE_SPP} spp noise {100 * samp['n_ld']:.3f} % in {samp['t_ld']:.2f} s; "
         f"independent needs {samp['spp_needed']:.0f} spp / {samp['t_needed']:.2f} s "
         f"({samp['t_needed'] / samp['t_ld']:.2f} × the time); equal-time noise ratio independent/ldsampler "
