@@ -48,6 +48,14 @@ def _label_table(mi, dr, mi_scene, shape_index: dict[str, int]) -> np.ndarray:
     return table
 
 
+def _labels(table: np.ndarray, ids: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """(N,) int64 labels of hit shape ids through :func:`_label_table`'s table; 0 where nothing
+    was hit or the shape is none of the objects (an id beyond the table included)."""
+    ids = np.asarray(ids, dtype=np.int64)
+    known = valid & (ids >= 0) & (ids < len(table))
+    return np.where(known, table[np.clip(ids, 0, len(table) - 1)], 0)
+
+
 def _opaque(mi, dr, values) -> list:
     """Float64 values the kernel reads rather than bakes in (``dr.opaque``): one kernel serves
     every camera, chunk and light, compiled once, instead of one per set of constants."""
@@ -125,11 +133,10 @@ def _cast_chunk_jit(mi, dr, mi_scene, camera: PinholeCamera, rays_cam: np.ndarra
     hit = np.asarray(valid, dtype=bool)
     mask[sl] = hit
     mask[sl] *= 255
-    ids = np.asarray(shape, dtype=np.int64)
-    labels[sl] = np.where(hit, table[np.clip(ids, 0, len(table) - 1)], 0)
+    labels[sl] = _labels(table, np.asarray(shape), hit)
 
 
-def _intersect_jit(mi, dr, mi_scene, origin: np.ndarray, dirs: np.ndarray, shape_index: dict[str, int]):
+def _intersect_jit(mi, dr, mi_scene, origin: np.ndarray, dirs: np.ndarray, table: np.ndarray):
     ray = mi.Ray3f(o=mi.Point3f(*[float(c) for c in origin]),
                    d=mi.Vector3f(np.ascontiguousarray(dirs.T, dtype=np.float32)))
     si = mi_scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=True)
@@ -140,16 +147,7 @@ def _intersect_jit(mi, dr, mi_scene, origin: np.ndarray, dirs: np.ndarray, shape
     t = np.array(si.t, dtype=np.float64)
     p = np.array(si.p, dtype=np.float64).reshape(3, -1).T
     n = np.array(si.n, dtype=np.float64).reshape(3, -1).T
-    ids = np.array(shape, dtype=np.int64)
-    table = np.zeros(int(ids.max(initial=0)) + 1, dtype=np.int64)
-    for shape in mi_scene.shapes():
-        index = shape_index.get(shape.id())
-        if index is not None:
-            reg = int(np.array(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape)))[0])
-            if reg < len(table):
-                table[reg] = index + 1
-    objects = np.where(valid, table[np.clip(ids, 0, len(table) - 1)], 0)
-    return valid, t, p, n, objects
+    return valid, t, p, n, _labels(table, np.array(shape), valid)
 
 
 def _intersect_scalar(mi, mi_scene, origin: np.ndarray, dirs: np.ndarray, shape_index: dict[str, int]):
@@ -200,7 +198,7 @@ def cast_truth(mi, dr, mi_scene, camera: PinholeCamera, n_objects: int, fused: b
     R, Rt = np.ascontiguousarray(camera.R), np.ascontiguousarray(camera.R.T)
     scalar = mi.variant().startswith("scalar")
     jit = not scalar and fused is not False
-    table = _label_table(mi, dr, mi_scene, shape_index) if jit else None
+    table = None if scalar else _label_table(mi, dr, mi_scene, shape_index)
     for start in range(0, N, CHUNK_RAYS):
         sl = slice(start, min(start + CHUNK_RAYS, N))
         if jit:  # the same arithmetic in one kernel with the intersection (_cast_chunk_jit)
@@ -213,7 +211,7 @@ def cast_truth(mi, dr, mi_scene, camera: PinholeCamera, n_objects: int, fused: b
         if scalar:
             valid, t, p, n, objects = _intersect_scalar(mi, mi_scene, camera.C, dirs, shape_index)
         else:
-            valid, t, p, n, objects = _intersect_jit(mi, dr, mi_scene, camera.C, dirs, shape_index)
+            valid, t, p, n, objects = _intersect_jit(mi, dr, mi_scene, camera.C, dirs, table)
         n = n / row_norms(n).clip(1e-300)[:, None]
         facing = row_dots(n, dirs) > 0  # a normal facing away from the camera is flipped
         np.negative(n, out=n, where=facing[:, None])
